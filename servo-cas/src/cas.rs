@@ -436,7 +436,10 @@ impl Cas {
             return base;
         }
         let exp_num = self.as_number(exponent).cloned();
-        let exp_int = exp_num.as_ref().filter(|r| number::is_integer(r)).map(|r| r.to_integer());
+        let exp_int = exp_num
+            .as_ref()
+            .filter(|r| number::is_integer(r))
+            .map(|r| r.to_integer());
         match self.node(base).clone() {
             Node::Num(b) => {
                 if let Some(e) = &exp_num {
@@ -491,7 +494,13 @@ impl Cas {
         self.intern(Node::Pow(base, exponent))
     }
 
-    fn pow_numbers(&mut self, b: &Rational, e: &Rational, base: ExprId, exponent: ExprId) -> ExprId {
+    fn pow_numbers(
+        &mut self,
+        b: &Rational,
+        e: &Rational,
+        base: ExprId,
+        exponent: ExprId,
+    ) -> ExprId {
         if number::is_integer(e) {
             let n = e.to_integer();
             if b.is_zero() && n.is_negative() {
@@ -505,7 +514,11 @@ impl Cas {
             return self.intern(Node::Pow(base, exponent));
         }
         if b.is_zero() {
-            return if e.is_positive() { self.zero() } else { self.undefined() };
+            return if e.is_positive() {
+                self.zero()
+            } else {
+                self.undefined()
+            };
         }
         if b.is_negative() {
             // A real odd root: (-8)^(1/3) = -2; an even root of a negative number stays
@@ -641,6 +654,8 @@ impl Cas {
 
     /// Integer exponent helper for callers: `Some(n)` if `e` is an integer constant.
     pub fn as_integer(&self, e: ExprId) -> Option<BigInt> {
-        self.as_number(e).filter(|r| number::is_integer(r)).map(|r| r.to_integer())
+        self.as_number(e)
+            .filter(|r| number::is_integer(r))
+            .map(|r| r.to_integer())
     }
 }

@@ -30,9 +30,16 @@ impl fmt::Display for CasError {
             CasError::NotPolynomial { symbol, term } => {
                 write!(f, "not a polynomial in `{symbol}`: term `{term}`")
             }
-            CasError::Singular { column } => write!(f, "singular matrix: no non-zero pivot in column {column}"),
-            CasError::Shape { expected, found } => write!(f, "matrix shape: expected {expected}, found {found}"),
-            CasError::Undefined => write!(f, "expression is undefined (division by zero or a function outside its domain)"),
+            CasError::Singular { column } => {
+                write!(f, "singular matrix: no non-zero pivot in column {column}")
+            }
+            CasError::Shape { expected, found } => {
+                write!(f, "matrix shape: expected {expected}, found {found}")
+            }
+            CasError::Undefined => write!(
+                f,
+                "expression is undefined (division by zero or a function outside its domain)"
+            ),
         }
     }
 }

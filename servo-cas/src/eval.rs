@@ -14,7 +14,11 @@ impl Cas {
     }
 
     /// The values of several expressions, sharing common subexpressions.
-    pub fn eval_many(&self, roots: &[ExprId], values: &HashMap<Symbol, f64>) -> Result<Vec<f64>, CasError> {
+    pub fn eval_many(
+        &self,
+        roots: &[ExprId],
+        values: &HashMap<Symbol, f64>,
+    ) -> Result<Vec<f64>, CasError> {
         let mut val: HashMap<ExprId, f64> = HashMap::new();
         for n in self.topological_order(roots) {
             let v = match self.node(n) {
@@ -25,7 +29,11 @@ impl Cas {
                     .ok_or_else(|| CasError::UnboundSymbol(self.symbol_name(*s).to_owned()))?,
                 Node::Add(xs) => xs.iter().map(|x| val[x]).sum(),
                 Node::Mul(xs) => xs.iter().map(|x| val[x]).product(),
-                Node::Pow(b, x) => pow_f64(val[b], val[x], self.as_integer(*x).and_then(|n| i32::try_from(n).ok())),
+                Node::Pow(b, x) => pow_f64(
+                    val[b],
+                    val[x],
+                    self.as_integer(*x).and_then(|n| i32::try_from(n).ok()),
+                ),
                 Node::Func(f, x) => f.apply(val[x]),
                 Node::Undefined => f64::NAN,
             };

@@ -50,7 +50,11 @@ pub fn pow_int(base: &Rational, exp: &BigInt) -> Option<Rational> {
         return Some(Rational::one());
     }
     if base.is_zero() {
-        return if exp.is_negative() { None } else { Some(Rational::zero()) };
+        return if exp.is_negative() {
+            None
+        } else {
+            Some(Rational::zero())
+        };
     }
     let e = exp.abs().to_u32()?;
     let numer = num_traits::pow(base.numer().clone(), e as usize);
@@ -140,7 +144,11 @@ pub fn split_radical(r: &Rational, exp: &Rational) -> Option<(Rational, Vec<(Big
         push(p, exp * Rational::from_integer(BigInt::from(k)), &mut coeff)?;
     }
     for (p, k) in factor(r.denom()) {
-        push(p, -(exp * Rational::from_integer(BigInt::from(k))), &mut coeff)?;
+        push(
+            p,
+            -(exp * Rational::from_integer(BigInt::from(k))),
+            &mut coeff,
+        )?;
     }
     radicals.sort_by(|a, b| a.0.cmp(&b.0));
     Some((coeff, radicals))
@@ -190,7 +198,11 @@ mod tests {
     fn factor_small_and_large() {
         assert_eq!(
             factor(&BigInt::from(360)),
-            vec![(BigInt::from(2), 3), (BigInt::from(3), 2), (BigInt::from(5), 1)]
+            vec![
+                (BigInt::from(2), 3),
+                (BigInt::from(3), 2),
+                (BigInt::from(5), 1)
+            ]
         );
         let big = BigInt::from(1_000_000_007u64) * BigInt::from(998_244_353u64);
         assert_eq!(factor(&big), vec![(big.clone(), 1)]);

@@ -94,7 +94,7 @@ impl Cas {
         }
     }
 
-    fn rank(node: &Node) -> u8 {
+    fn kind_rank(node: &Node) -> u8 {
         match node {
             Node::Num(_) => 0,
             Node::Pi => 1,
@@ -113,7 +113,7 @@ impl Cas {
             return Ordering::Equal;
         }
         let (na, nb) = (self.node(a), self.node(b));
-        let by_rank = Self::rank(na).cmp(&Self::rank(nb));
+        let by_rank = Self::kind_rank(na).cmp(&Self::kind_rank(nb));
         if by_rank != Ordering::Equal {
             return by_rank;
         }
@@ -171,7 +171,11 @@ pub fn natural_cmp(a: &str, b: &str) -> Ordering {
                 let da = a.iter().take_while(|c| c.is_ascii_digit()).count();
                 let db = b.iter().take_while(|c| c.is_ascii_digit()).count();
                 let (na, nb) = (trim_zeros(&a[..da]), trim_zeros(&b[..db]));
-                let o = na.len().cmp(&nb.len()).then_with(|| na.cmp(nb)).then(da.cmp(&db));
+                let o = na
+                    .len()
+                    .cmp(&nb.len())
+                    .then_with(|| na.cmp(nb))
+                    .then(da.cmp(&db));
                 if o != Ordering::Equal {
                     return o;
                 }

@@ -61,7 +61,9 @@ fn lex(src: &str) -> Result<Vec<(Tok, usize)>, ParseError> {
         let c = bytes[i] as char;
         if c.is_ascii_whitespace() {
             i += 1;
-        } else if c.is_ascii_digit() || (c == '.' && bytes.get(i + 1).is_some_and(u8::is_ascii_digit)) {
+        } else if c.is_ascii_digit()
+            || (c == '.' && bytes.get(i + 1).is_some_and(u8::is_ascii_digit))
+        {
             let start = i;
             while i < bytes.len() && bytes[i].is_ascii_digit() {
                 i += 1;
@@ -109,7 +111,9 @@ fn lex(src: &str) -> Result<Vec<(Tok, usize)>, ParseError> {
         } else {
             return Err(ParseError {
                 offset: i,
-                message: format!("unexpected character `{c}`; expected a number, a name, an operator or a parenthesis"),
+                message: format!(
+                    "unexpected character `{c}`; expected a number, a name, an operator or a parenthesis"
+                ),
             });
         }
     }
@@ -122,11 +126,17 @@ fn decimal(int_part: &str, frac: &str, exp: i64, offset: usize) -> Result<Ration
     let mantissa: BigInt = if digits.is_empty() {
         BigInt::zero()
     } else {
-        digits.parse().map_err(|_| ParseError { offset, message: "malformed number".into() })?
+        digits.parse().map_err(|_| ParseError {
+            offset,
+            message: "malformed number".into(),
+        })?
     };
     let scale = exp - frac.len() as i64;
     if scale.abs() > 10_000 {
-        return Err(ParseError { offset, message: "number literal exponent out of range (|e| ≤ 10000)".into() });
+        return Err(ParseError {
+            offset,
+            message: "number literal exponent out of range (|e| ≤ 10000)".into(),
+        });
     }
     let ten = BigInt::from(10);
     let p = num_traits::pow(ten, scale.unsigned_abs() as usize);
@@ -173,7 +183,10 @@ impl Lexer {
             Tok::Op(c) => format!("`{c}`"),
             Tok::End => "end of input".into(),
         };
-        ParseError { offset: self.offset(), message: format!("{msg}, found {found}") }
+        ParseError {
+            offset: self.offset(),
+            message: format!("{msg}, found {found}"),
+        }
     }
 }
 
@@ -183,7 +196,10 @@ const MAX_DEPTH: usize = 500;
 impl Cas {
     /// Parse an expression (see the module docs for the grammar).
     pub fn parse(&mut self, src: &str) -> Result<ExprId, ParseError> {
-        let mut lx = Lexer { toks: lex(src)?, pos: 0 };
+        let mut lx = Lexer {
+            toks: lex(src)?,
+            pos: 0,
+        };
         let e = self.parse_expr(&mut lx, 0)?;
         if lx.peek() != &Tok::End {
             return Err(lx.error("expected an operator or the end of the expression"));
@@ -193,7 +209,10 @@ impl Cas {
 
     fn parse_expr(&mut self, lx: &mut Lexer, depth: usize) -> Result<ExprId, ParseError> {
         if depth > MAX_DEPTH {
-            return Err(ParseError { offset: lx.offset(), message: format!("expression nested deeper than {MAX_DEPTH} levels") });
+            return Err(ParseError {
+                offset: lx.offset(),
+                message: format!("expression nested deeper than {MAX_DEPTH} levels"),
+            });
         }
         let mut terms = vec![self.parse_term(lx, depth)?];
         loop {
@@ -206,7 +225,11 @@ impl Cas {
                 break;
             }
         }
-        Ok(if terms.len() == 1 { terms[0] } else { self.add(&terms) })
+        Ok(if terms.len() == 1 {
+            terms[0]
+        } else {
+            self.add(&terms)
+        })
     }
 
     fn parse_term(&mut self, lx: &mut Lexer, depth: usize) -> Result<ExprId, ParseError> {
@@ -227,7 +250,10 @@ impl Cas {
 
     fn parse_unary(&mut self, lx: &mut Lexer, depth: usize) -> Result<ExprId, ParseError> {
         if depth > MAX_DEPTH {
-            return Err(ParseError { offset: lx.offset(), message: format!("expression nested deeper than {MAX_DEPTH} levels") });
+            return Err(ParseError {
+                offset: lx.offset(),
+                message: format!("expression nested deeper than {MAX_DEPTH} levels"),
+            });
         }
         if lx.eat('-') {
             let x = self.parse_unary(lx, depth + 1)?;
@@ -250,7 +276,10 @@ impl Cas {
 
     fn parse_exponent(&mut self, lx: &mut Lexer, depth: usize) -> Result<ExprId, ParseError> {
         if depth > MAX_DEPTH {
-            return Err(ParseError { offset: lx.offset(), message: format!("expression nested deeper than {MAX_DEPTH} levels") });
+            return Err(ParseError {
+                offset: lx.offset(),
+                message: format!("expression nested deeper than {MAX_DEPTH} levels"),
+            });
         }
         if lx.eat('-') {
             let x = self.parse_exponent(lx, depth + 1)?;
@@ -325,7 +354,12 @@ impl Cas {
         while lx.eat('[') {
             match lx.bump() {
                 Tok::Num(r) if r.denom().is_one() => name.push_str(&format!("[{}]", r.numer())),
-                _ => return Err(ParseError { offset: lx.toks[lx.pos.saturating_sub(1)].1, message: "expected an integer index".into() }),
+                _ => {
+                    return Err(ParseError {
+                        offset: lx.toks[lx.pos.saturating_sub(1)].1,
+                        message: "expected an integer index".into(),
+                    });
+                }
             }
             lx.expect(']', "to close the index")?;
         }
@@ -361,6 +395,11 @@ mod tests {
         let err = cas.parse("x $ 2").unwrap_err();
         assert_eq!(err.offset, 2);
         let deep = "(".repeat(2000) + "x" + &")".repeat(2000);
-        assert!(cas.parse(&deep).unwrap_err().message.contains("nested deeper"));
+        assert!(
+            cas.parse(&deep)
+                .unwrap_err()
+                .message
+                .contains("nested deeper")
+        );
     }
 }

@@ -159,7 +159,11 @@ impl Cas {
 
     fn render_exponent(&self, r: &Rational) -> String {
         let (text, prec) = render_number(r);
-        if prec < ATOM { format!("({text})") } else { text }
+        if prec < ATOM {
+            format!("({text})")
+        } else {
+            text
+        }
     }
 }
 

@@ -45,7 +45,9 @@ impl Cas {
 
     /// Whether `e` depends on symbol `s`.
     pub fn depends_on(&self, e: ExprId, s: Symbol) -> bool {
-        self.topological_order(&[e]).into_iter().any(|n| self.as_symbol(n) == Some(s))
+        self.topological_order(&[e])
+            .into_iter()
+            .any(|n| self.as_symbol(n) == Some(s))
     }
 
     /// The number of distinct nodes reachable from `roots` (the DAG size).
@@ -64,12 +66,18 @@ impl Cas {
                 .fold(1u128, |acc, c| acc.saturating_add(size[c]));
             size.insert(e, s);
         }
-        roots.iter().fold(0u128, |acc, r| acc.saturating_add(size[r]))
+        roots
+            .iter()
+            .fold(0u128, |acc, r| acc.saturating_add(size[r]))
     }
 
     /// Rebuild `e` bottom-up through the canonical constructors, replacing every node for
     /// which `replace` returns `Some` (its children are not visited further).
-    pub fn rebuild(&mut self, e: ExprId, replace: &mut dyn FnMut(&mut Cas, ExprId) -> Option<ExprId>) -> ExprId {
+    pub fn rebuild(
+        &mut self,
+        e: ExprId,
+        replace: &mut dyn FnMut(&mut Cas, ExprId) -> Option<ExprId>,
+    ) -> ExprId {
         let mut map: HashMap<ExprId, ExprId> = HashMap::new();
         self.rebuild_with(e, replace, &mut map)
     }
@@ -109,7 +117,11 @@ impl Cas {
             }
             Node::Pow(b, x) => {
                 let (nb, nx) = (get(&b), get(&x));
-                if (nb, nx) == (b, x) { n } else { self.pow(nb, nx) }
+                if (nb, nx) == (b, x) {
+                    n
+                } else {
+                    self.pow(nb, nx)
+                }
             }
             Node::Func(f, x) => {
                 let nx = get(&x);
@@ -121,7 +133,9 @@ impl Cas {
 
     /// Replace symbols by expressions, simultaneously (`x -> y, y -> x` swaps).
     pub fn substitute(&mut self, e: ExprId, bindings: &HashMap<Symbol, ExprId>) -> ExprId {
-        self.rebuild(e, &mut |cas, n| cas.as_symbol(n).and_then(|s| bindings.get(&s).copied()))
+        self.rebuild(e, &mut |cas, n| {
+            cas.as_symbol(n).and_then(|s| bindings.get(&s).copied())
+        })
     }
 
     /// Replace every occurrence of the subexpression `from` by `to`.

@@ -70,7 +70,11 @@ fn sin_twelfths(cas: &mut Cas, n: i64) -> ExprId {
         6 => cas.one(),
         _ => unreachable!("sin_twelfths called with n = {n}"),
     };
-    if negative { cas.neg(magnitude) } else { magnitude }
+    if negative {
+        cas.neg(magnitude)
+    } else {
+        magnitude
+    }
 }
 
 /// `sqrt(k)/2`.

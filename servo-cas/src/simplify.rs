@@ -1,0 +1,177 @@
+//! Rewrites beyond the canonical form: expansion and the Pythagorean identity.
+
+use std::collections::{HashMap, HashSet};
+
+use crate::cas::Cas;
+use crate::error::CasError;
+use crate::expr::{ExprId, Func, Node};
+
+/// The default term limit of [`Cas::expand`]: past it, expansion is refused with
+/// [`CasError::ExpressionSwell`] instead of exhausting memory.
+pub const DEFAULT_EXPAND_LIMIT: usize = 200_000;
+
+impl Cas {
+    /// Expand products of sums and positive integer powers of sums, everywhere (also inside
+    /// function arguments and denominators). Memoised.
+    pub fn expand(&mut self, e: ExprId) -> Result<ExprId, CasError> {
+        self.expand_limited(e, DEFAULT_EXPAND_LIMIT)
+    }
+
+    /// [`Cas::expand`] with an explicit limit on the number of terms of any intermediate sum.
+    pub fn expand_limited(&mut self, e: ExprId, limit: usize) -> Result<ExprId, CasError> {
+        if let Some(&x) = self.expand_memo.get(&e) {
+            return Ok(x);
+        }
+        let mut map: HashMap<ExprId, ExprId> = HashMap::new();
+        for n in self.topological_order(&[e]) {
+            if let Some(&x) = self.expand_memo.get(&n) {
+                map.insert(n, x);
+                continue;
+            }
+            let rebuilt = self.rebuild_node(n, &map);
+            let x = match self.node(rebuilt).clone() {
+                Node::Mul(fs) => self.expand_product(&fs, limit)?,
+                Node::Pow(b, x) => match (self.node(b), self.as_integer(x)) {
+                    (Node::Add(_), Some(k)) if k > num_bigint::BigInt::from(1) => {
+                        let k: usize = k.try_into().map_err(|_| CasError::ExpressionSwell {
+                            terms: usize::MAX,
+                            limit,
+                        })?;
+                        self.expand_product(&vec![b; k], limit)?
+                    }
+                    _ => rebuilt,
+                },
+                _ => rebuilt,
+            };
+            map.insert(n, x);
+            self.expand_memo.insert(n, x);
+        }
+        Ok(map[&e])
+    }
+
+    /// Multiply out factors whose sums are already expanded.
+    fn expand_product(&mut self, factors: &[ExprId], limit: usize) -> Result<ExprId, CasError> {
+        let mut acc: Vec<ExprId> = vec![self.one()];
+        for &f in factors {
+            let terms: Vec<ExprId> = match self.node(f) {
+                Node::Add(ts) => ts.to_vec(),
+                _ => vec![f],
+            };
+            let n = acc.len().saturating_mul(terms.len());
+            if n > limit {
+                return Err(CasError::ExpressionSwell { terms: n, limit });
+            }
+            let mut next = Vec::with_capacity(n);
+            for a in &acc {
+                for t in &terms {
+                    next.push(self.mul2(*a, *t));
+                }
+            }
+            // Collect like terms as we go to keep intermediate sums small.
+            let s = self.add(&next);
+            acc = match self.node(s) {
+                Node::Add(ts) => ts.to_vec(),
+                _ => vec![s],
+            };
+        }
+        Ok(self.add(&acc))
+    }
+
+    /// Simplify: the canonical form plus the Pythagorean identity on every sum, applied
+    /// bottom-up until no rule applies. For terms `c·R·f(a)²` with `f` in {sin, cos}:
+    /// `c·R·sin(a)² + c·R·cos(a)² = c·R`, `c·R − c·R·cos(a)² = c·R·sin(a)²` and
+    /// `c·R − c·R·sin(a)² = c·R·cos(a)²`. Each rule removes a term, so it terminates.
+    /// Sums are not expanded first; use [`Cas::expand`] for that.
+    pub fn simplify(&mut self, e: ExprId) -> ExprId {
+        if let Some(&x) = self.simplify_memo.get(&e) {
+            return x;
+        }
+        let mut map: HashMap<ExprId, ExprId> = HashMap::new();
+        for n in self.topological_order(&[e]) {
+            if let Some(&x) = self.simplify_memo.get(&n) {
+                map.insert(n, x);
+                continue;
+            }
+            let rebuilt = self.rebuild_node(n, &map);
+            let x = if matches!(self.node(rebuilt), Node::Add(_)) {
+                self.pythagoras(rebuilt)
+            } else {
+                rebuilt
+            };
+            map.insert(n, x);
+            self.simplify_memo.insert(n, x);
+        }
+        map[&e]
+    }
+
+    /// Apply the Pythagorean rules to one sum until none applies.
+    fn pythagoras(&mut self, sum: ExprId) -> ExprId {
+        let mut current = sum;
+        'outer: loop {
+            let terms: Vec<ExprId> = match self.node(current) {
+                Node::Add(ts) => ts.to_vec(),
+                _ => return current,
+            };
+            let present: HashSet<ExprId> = terms.iter().copied().collect();
+            for &t in &terms {
+                for (f, arg) in self.squared_trig_factors(t) {
+                    let other = if f == Func::Sin { Func::Cos } else { Func::Sin };
+                    let fa = self.func(f, arg);
+                    let ga = self.func(other, arg);
+                    let f2inv = self.powi(fa, -2);
+                    let g2 = self.powi(ga, 2);
+                    // r = t / f(a)^2 = c·R
+                    let r = self.mul2(t, f2inv);
+                    // rule 1: c·R·f² + c·R·g² -> c·R
+                    let partner = self.mul2(r, g2);
+                    if partner != t && present.contains(&partner) {
+                        current = self.replace_terms(&terms, &[t, partner], r);
+                        continue 'outer;
+                    }
+                    // rules 2, 3: -c·R + c·R·f² -> -c·R·g²
+                    let neg_r = self.neg(r);
+                    if present.contains(&neg_r) {
+                        let ng = self.mul2(neg_r, g2);
+                        current = self.replace_terms(&terms, &[t, neg_r], ng);
+                        continue 'outer;
+                    }
+                }
+            }
+            return current;
+        }
+    }
+
+    fn replace_terms(&mut self, terms: &[ExprId], remove: &[ExprId], add: ExprId) -> ExprId {
+        let mut kept: Vec<ExprId> = terms
+            .iter()
+            .copied()
+            .filter(|t| !remove.contains(t))
+            .collect();
+        kept.push(add);
+        self.add(&kept)
+    }
+
+    /// The `(f, a)` with `f(a)^k`, `k ≥ 2` an integer, among the factors of a term.
+    fn squared_trig_factors(&self, t: ExprId) -> Vec<(Func, ExprId)> {
+        let factors: Vec<ExprId> = match self.node(t) {
+            Node::Mul(fs) => fs.to_vec(),
+            _ => vec![t],
+        };
+        factors
+            .into_iter()
+            .filter_map(|f| match self.node(f) {
+                Node::Pow(b, x) => {
+                    let k = self.as_integer(*x)?;
+                    if k < num_bigint::BigInt::from(2) {
+                        return None;
+                    }
+                    match self.node(*b) {
+                        Node::Func(g @ (Func::Sin | Func::Cos), a) => Some((*g, *a)),
+                        _ => None,
+                    }
+                }
+                _ => None,
+            })
+            .collect()
+    }
+}
