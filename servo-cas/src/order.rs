@@ -7,7 +7,7 @@
 //!
 //! Products are compared by their list of non-constant factors (a non-product `a` counts as
 //! the list `[a]`), then by coefficient; powers by base, then exponent (`a` counts as `a^1`).
-//! So like terms sit together and sums read like polynomials: `x + x^2 + x*y + y`.
+//! So like terms sit together and sums read lexicographically: `x + x*y + x^2 + y`.
 
 use std::cmp::Ordering;
 

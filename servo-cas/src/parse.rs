@@ -191,7 +191,7 @@ impl Lexer {
 }
 
 /// Nesting deeper than this is rejected rather than risking the stack.
-const MAX_DEPTH: usize = 500;
+const MAX_DEPTH: usize = 256;
 
 impl Cas {
     /// Parse an expression (see the module docs for the grammar).
@@ -394,6 +394,8 @@ mod tests {
         assert!(err.message.contains("to close the parenthesis"), "{err}");
         let err = cas.parse("x $ 2").unwrap_err();
         assert_eq!(err.offset, 2);
+        let ok = "(".repeat(250) + "x" + &")".repeat(250);
+        assert!(cas.parse(&ok).is_ok());
         let deep = "(".repeat(2000) + "x" + &")".repeat(2000);
         assert!(
             cas.parse(&deep)
