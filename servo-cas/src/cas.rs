@@ -506,10 +506,10 @@ impl Cas {
             if b.is_zero() && n.is_negative() {
                 return self.undefined();
             }
-            if number::foldable_power(b, &n) {
-                if let Some(r) = number::pow_int(b, &n) {
-                    return self.number(r);
-                }
+            if number::foldable_power(b, &n)
+                && let Some(r) = number::pow_int(b, &n)
+            {
+                return self.number(r);
             }
             return self.intern(Node::Pow(base, exponent));
         }

@@ -111,7 +111,7 @@ impl MPoly {
 
 impl Cas {
     /// Read an expanded expression as a Laurent polynomial over kernels.
-    pub(crate) fn to_mpoly(&mut self, e: ExprId, kernels: &mut Kernels) -> Result<MPoly, CasError> {
+    pub(crate) fn read_mpoly(&mut self, e: ExprId, kernels: &mut Kernels) -> Result<MPoly, CasError> {
         let x = self.expand(e)?;
         let terms: Vec<ExprId> = match self.node(x) {
             Node::Add(ts) => ts.to_vec(),
@@ -151,7 +151,7 @@ impl Cas {
         Ok(poly)
     }
 
-    pub(crate) fn from_mpoly(
+    pub(crate) fn write_mpoly(
         &mut self,
         p: &MPoly,
         kernels: &Kernels,
@@ -182,7 +182,7 @@ impl Cas {
             return n;
         }
         let mut ks = Kernels::default();
-        let (Ok(mut pn), Ok(mut pd)) = (self.to_mpoly(n, &mut ks), self.to_mpoly(d, &mut ks))
+        let (Ok(mut pn), Ok(mut pd)) = (self.read_mpoly(n, &mut ks), self.read_mpoly(d, &mut ks))
         else {
             return self.div(n, d);
         };
@@ -197,7 +197,7 @@ impl Cas {
         match pn.exact_div(&pd) {
             Some(q) => {
                 let shift: Vec<i64> = sn.iter().zip(&sd).map(|(a, b)| a - b).collect();
-                self.from_mpoly(&q, &ks, Some(&shift))
+                self.write_mpoly(&q, &ks, Some(&shift))
             }
             None => self.div(n, d),
         }
@@ -208,7 +208,7 @@ impl Cas {
     /// denominator made monic in its leading term's sign.
     pub fn cancel_content(&mut self, n: ExprId, d: ExprId) -> ExprId {
         let mut ks = Kernels::default();
-        let (Ok(mut pn), Ok(mut pd)) = (self.to_mpoly(n, &mut ks), self.to_mpoly(d, &mut ks))
+        let (Ok(mut pn), Ok(mut pd)) = (self.read_mpoly(n, &mut ks), self.read_mpoly(d, &mut ks))
         else {
             return self.div(n, d);
         };
@@ -243,8 +243,8 @@ impl Cas {
                 .collect(),
         };
         let (qn, qd) = (scale(&pn), scale(&pd));
-        let mut num = self.from_mpoly(&qn, &ks, None);
-        let mut den = self.from_mpoly(&qd, &ks, None);
+        let mut num = self.write_mpoly(&qn, &ks, None);
+        let mut den = self.write_mpoly(&qd, &ks, None);
         // Sign convention: the denominator's first term (canonical order) is positive.
         if let Some(pos) = self.negated(den) {
             den = pos;

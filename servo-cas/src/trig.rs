@@ -31,7 +31,7 @@ pub fn exact_value(cas: &mut Cas, f: Func, x: ExprId) -> Option<ExprId> {
     let c = pi_multiple(cas, x)?;
     // n = 12 c must be an integer: multiples of pi/12 cover pi/6 and pi/4.
     let twelve = c * Rational::from_integer(BigInt::from(12));
-    if !twelve.denom().to_u8().is_some_and(|d| d == 1) {
+    if !num_traits::One::is_one(twelve.denom()) {
         return None;
     }
     let n = twelve.to_integer().mod_floor(&BigInt::from(24)).to_i64()?;

@@ -105,7 +105,7 @@ impl Cas {
     fn numeric_zero_test(&self, e: ExprId) -> ZeroTest {
         let symbols = self.free_symbols(e);
         let order = self.topological_order(&[e]);
-        let mut rng = SplitMix::new(0x5EED_0F_5E4B0);
+        let mut rng = SplitMix::new(0x05EE_D0F5_E4B0);
         let mut finite = 0;
         for point in 0..SAMPLE_POINTS {
             let values: HashMap<Symbol, f64> = symbols
