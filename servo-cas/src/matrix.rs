@@ -194,6 +194,12 @@ impl Cas {
             for i in r + 1..m.rows {
                 let f = m.get(i, c);
                 for j in c + 1..m.cols {
+                    // Sparse fast path: (p·0 − f·a_rj)/prev is 0 when f or a_rj is.
+                    if m.get(i, j) == self.zero()
+                        && (f == self.zero() || m.get(r, j) == self.zero())
+                    {
+                        continue;
+                    }
                     let a1 = self.mul2(p, m.get(i, j));
                     let a2 = self.mul2(f, m.get(r, j));
                     let num = self.sub(a1, a2);

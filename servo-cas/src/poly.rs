@@ -111,7 +111,11 @@ impl MPoly {
 
 impl Cas {
     /// Read an expanded expression as a Laurent polynomial over kernels.
-    pub(crate) fn read_mpoly(&mut self, e: ExprId, kernels: &mut Kernels) -> Result<MPoly, CasError> {
+    pub(crate) fn read_mpoly(
+        &mut self,
+        e: ExprId,
+        kernels: &mut Kernels,
+    ) -> Result<MPoly, CasError> {
         let x = self.expand(e)?;
         let terms: Vec<ExprId> = match self.node(x) {
             Node::Add(ts) => ts.to_vec(),
