@@ -154,6 +154,41 @@ pub fn split_radical(r: &Rational, exp: &Rational) -> Option<(Rational, Vec<(Big
     Some((coeff, radicals))
 }
 
+/// The exact value of a decimal literal `digits[.digits][(e|E)[+-]digits]` (underscores
+/// allowed between digits, as in Rust): `0.1` is 1/10, `2.5e-3` is 1/400. `None` if the text
+/// is not such a literal or its exponent exceeds ±10000.
+pub fn parse_decimal(text: &str) -> Option<Rational> {
+    let text: String = text.chars().filter(|c| *c != '_').collect();
+    let (mantissa, exp) = match text.find(['e', 'E']) {
+        Some(i) => (&text[..i], text[i + 1..].parse::<i64>().ok()?),
+        None => (&text[..], 0),
+    };
+    let (int_part, frac) = match mantissa.find('.') {
+        Some(i) => (&mantissa[..i], &mantissa[i + 1..]),
+        None => (mantissa, ""),
+    };
+    if int_part.is_empty() && frac.is_empty()
+        || !int_part
+            .bytes()
+            .chain(frac.bytes())
+            .all(|b| b.is_ascii_digit())
+    {
+        return None;
+    }
+    let digits = format!("{int_part}{frac}");
+    let m: BigInt = digits.parse().ok()?;
+    let scale = exp.checked_sub(frac.len() as i64)?;
+    if scale.abs() > 10_000 {
+        return None;
+    }
+    let p = num_traits::pow(BigInt::from(10), scale.unsigned_abs() as usize);
+    Some(if scale >= 0 {
+        Rational::from_integer(m * p)
+    } else {
+        Rational::new(m, p)
+    })
+}
+
 /// Greatest common divisor of two rationals (of numerators over lcm of denominators), positive.
 pub fn gcd(a: &Rational, b: &Rational) -> Rational {
     if a.is_zero() {

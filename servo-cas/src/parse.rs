@@ -16,12 +16,11 @@
 
 use std::fmt;
 
-use num_bigint::BigInt;
-use num_traits::{One, Zero};
+use num_traits::One;
 
 use crate::cas::Cas;
 use crate::expr::{ExprId, Func};
-use crate::number::Rational;
+use crate::number::{self, Rational};
 
 /// A syntax error with its byte offset in the input.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -68,20 +67,14 @@ fn lex(src: &str) -> Result<Vec<(Tok, usize)>, ParseError> {
             while i < bytes.len() && bytes[i].is_ascii_digit() {
                 i += 1;
             }
-            let int_part = &src[start..i];
-            let mut frac = "";
             if i < bytes.len() && bytes[i] == b'.' {
                 i += 1;
-                let fs = i;
                 while i < bytes.len() && bytes[i].is_ascii_digit() {
                     i += 1;
                 }
-                frac = &src[fs..i];
             }
-            let mut exp: i64 = 0;
             if i < bytes.len() && (bytes[i] == b'e' || bytes[i] == b'E') {
                 let mut j = i + 1;
-                let neg = j < bytes.len() && bytes[j] == b'-';
                 if j < bytes.len() && (bytes[j] == b'-' || bytes[j] == b'+') {
                     j += 1;
                 }
@@ -90,15 +83,14 @@ fn lex(src: &str) -> Result<Vec<(Tok, usize)>, ParseError> {
                     j += 1;
                 }
                 if j > es {
-                    let v: i64 = src[es..j].parse().map_err(|_| ParseError {
-                        offset: es,
-                        message: "exponent of the number literal is too large".into(),
-                    })?;
-                    exp = if neg { -v } else { v };
                     i = j;
                 }
             }
-            out.push((Tok::Num(decimal(int_part, frac, exp, start)?), start));
+            let value = number::parse_decimal(&src[start..i]).ok_or_else(|| ParseError {
+                offset: start,
+                message: "malformed number literal (or exponent beyond ±10000)".into(),
+            })?;
+            out.push((Tok::Num(value), start));
         } else if c.is_ascii_alphabetic() || c == '_' {
             let start = i;
             while i < bytes.len() && (bytes[i].is_ascii_alphanumeric() || bytes[i] == b'_') {
@@ -119,32 +111,6 @@ fn lex(src: &str) -> Result<Vec<(Tok, usize)>, ParseError> {
     }
     out.push((Tok::End, src.len()));
     Ok(out)
-}
-
-fn decimal(int_part: &str, frac: &str, exp: i64, offset: usize) -> Result<Rational, ParseError> {
-    let digits = format!("{int_part}{frac}");
-    let mantissa: BigInt = if digits.is_empty() {
-        BigInt::zero()
-    } else {
-        digits.parse().map_err(|_| ParseError {
-            offset,
-            message: "malformed number".into(),
-        })?
-    };
-    let scale = exp - frac.len() as i64;
-    if scale.abs() > 10_000 {
-        return Err(ParseError {
-            offset,
-            message: "number literal exponent out of range (|e| ≤ 10000)".into(),
-        });
-    }
-    let ten = BigInt::from(10);
-    let p = num_traits::pow(ten, scale.unsigned_abs() as usize);
-    Ok(if scale >= 0 {
-        Rational::from_integer(mantissa * p)
-    } else {
-        Rational::new(mantissa, p)
-    })
 }
 
 impl Lexer {

@@ -1,11 +1,15 @@
 //! servo-model: the model compiler of servo.
 //!
-//! It will hold the DSL parser (over syn/proc-macro2 tokens, with spanned errors), the model IR,
-//! the derivation of the equations of motion from energies (Lagrange's equations), the analysis of
-//! the servo-constraint problem (P = H M⁻¹ B, rank and realization, relative degree, DAE index,
-//! internal dynamics), the inverse-model formulations (original, projected, substituted), Rust
-//! emission (quote) and a compiled tape for run-time evaluation. It builds on `servo-cas` and is
-//! the library that the macro, the CLI and the tests call.
+//! Stages, each a module whose types say what it guarantees (STYLE.md, after thiserror):
+//! parse ([`parser`], a spanned [`ast`] and all errors as [`Diagnostics`]) → lower (names
+//! resolved, expressions built in the CAS) → validate → analyse → formulate → emit.
 //!
-//! Not implemented yet: see issues 3 (DSL front end and analysis) and 4 (formulations, Jacobians
-//! and code generation). This crate currently contains no code.
+//! Status: the parser exists; lowering, analysis (issue 3), formulations and emission
+//! (issue 4) are not implemented yet.
+
+pub mod ast;
+pub mod diagnostic;
+pub mod parser;
+
+pub use diagnostic::{Diagnostic, Diagnostics};
+pub use parser::{parse_models, parse_source};
