@@ -205,11 +205,70 @@ impl Cas {
                     };
                     (c, rest)
                 } else {
-                    (Rational::one(), e)
+                    let fs = fs.to_vec();
+                    self.split_sum_content(e, &fs)
                 }
             }
             _ => (Rational::one(), e),
         }
+    }
+
+    /// For a product holding a bare sum (into which a coefficient was distributed), the
+    /// sum's rational content, sign taken from its first non-constant term:
+    /// `(-2*z - 2)/x` → `(-2, (z + 1)/x)`. So `c*R` and `-c*R` are collected as like terms.
+    fn split_sum_content(&mut self, e: ExprId, factors: &[ExprId]) -> (Rational, ExprId) {
+        if !factors
+            .iter()
+            .any(|f| matches!(self.node(*f), Node::Add(_)))
+        {
+            return (Rational::one(), e);
+        }
+        let mut g = Rational::one();
+        let mut rest = factors.to_vec();
+        for f in rest.iter_mut() {
+            if matches!(self.node(*f), Node::Add(_)) {
+                let (c, p) = self.primitive_sum(*f);
+                g *= c;
+                *f = p;
+            }
+        }
+        if g.is_one() {
+            return (g, e);
+        }
+        (g, self.mul(&rest))
+    }
+
+    /// A sum as `g * P` with `P` primitive: rational content 1 and its first non-constant
+    /// term's coefficient positive (`-2*z - 2` → `(-2, z + 1)`).
+    fn primitive_sum(&mut self, sum: ExprId) -> (Rational, ExprId) {
+        let Node::Add(terms) = self.node(sum).clone() else {
+            return (Rational::one(), sum);
+        };
+        let coeff_of = |cas: &Cas, t: ExprId| -> Rational {
+            match cas.node(t) {
+                Node::Num(r) => r.clone(),
+                Node::Mul(fs) => match cas.node(fs[0]) {
+                    Node::Num(r) => r.clone(),
+                    _ => Rational::one(),
+                },
+                _ => Rational::one(),
+            }
+        };
+        let mut g = Rational::zero();
+        for t in terms.iter() {
+            g = number::gcd(&g, &coeff_of(self, *t));
+        }
+        if let Some(first) = terms.iter().find(|t| self.as_number(**t).is_none())
+            && coeff_of(self, *first).is_negative()
+        {
+            g = -g;
+        }
+        if g.is_one() || g.is_zero() {
+            return (Rational::one(), sum);
+        }
+        let inv = self.number(g.recip());
+        let scaled: Vec<ExprId> = terms.iter().map(|t| self.mul(&[inv, *t])).collect();
+        (g, self.add(&scaled))
     }
 
     // ---- sums ------------------------------------------------------------------------------
@@ -288,6 +347,9 @@ impl Cas {
     /// `c * rest` for a number `c` and a coefficient-free `rest`, without re-collecting.
     fn mul_coefficient(&mut self, c: ExprId, rest: ExprId) -> ExprId {
         match self.node(rest) {
+            Node::Mul(fs) if fs.iter().any(|f| matches!(self.node(*f), Node::Add(_))) => {
+                self.mul(&[c, rest])
+            }
             Node::Mul(fs) => {
                 let mut v = Vec::with_capacity(fs.len() + 1);
                 v.push(c);
@@ -313,8 +375,9 @@ impl Cas {
         self.mul(&[a, inv])
     }
 
-    /// The product of the factors, in canonical form. A numeric coefficient times a single sum
-    /// is distributed (`2*(x + y) = 2*x + 2*y`), so that `a - (a + b)` folds to `-b`.
+    /// The product of the factors, in canonical form. A numeric coefficient is distributed
+    /// into a sum factor (`2*(x + y) = 2*x + 2*y`, `-(x + 1)/y = (-x - 1)/y`), so that
+    /// `a - (a + b)` folds to `-b` and products have one form whatever their build order.
     pub fn mul(&mut self, factors: &[ExprId]) -> ExprId {
         let mut coeff = Rational::one();
         let mut slot: HashMap<ExprId, usize> = HashMap::new();
@@ -388,18 +451,50 @@ impl Cas {
         if out.is_empty() {
             return self.number(coeff);
         }
-        if out.len() == 1 {
-            if coeff.is_one() {
-                return out[0];
-            }
-            if let Node::Add(terms) = self.node(out[0]) {
-                let terms = terms.to_vec();
-                let c = self.number(coeff);
-                let scaled: Vec<ExprId> = terms.iter().map(|t| self.mul(&[c, *t])).collect();
-                return self.add(&scaled);
-            }
+        if out.len() == 1 && coeff.is_one() {
+            return out[0];
         }
         out.sort_by(|a, b| self.cmp_canonical(*a, *b));
+        // Bare sum factors are kept primitive (rational content 1, first term positive) and
+        // the product's coefficient is distributed into the first of them: `2*((z + 1)/x)`
+        // and `(2*(z + 1))/x` are one node, whatever the build order, and printing then
+        // parsing a product gives it back.
+        if out.iter().any(|f| matches!(self.node(*f), Node::Add(_))) {
+            let mut coeff = coeff;
+            let mut changed = false;
+            for f in out.iter_mut() {
+                if matches!(self.node(*f), Node::Add(_)) {
+                    let (g, p) = self.primitive_sum(*f);
+                    if p != *f {
+                        coeff *= g;
+                        *f = p;
+                        changed = true;
+                    }
+                }
+            }
+            if changed {
+                // Primitive sums may now coincide (P·P = P²): collect again.
+                out.push(self.number(coeff));
+                return self.mul(&out);
+            }
+            if !coeff.is_one() {
+                let i = out
+                    .iter()
+                    .position(|f| matches!(self.node(*f), Node::Add(_)))
+                    .unwrap_or(0);
+                let Node::Add(terms) = self.node(out[i]).clone() else {
+                    unreachable!()
+                };
+                let c = self.number(coeff);
+                let scaled: Vec<ExprId> = terms.iter().map(|t| self.mul(&[c, *t])).collect();
+                out[i] = self.add(&scaled);
+                out.sort_by(|a, b| self.cmp_canonical(*a, *b));
+            }
+            if out.len() == 1 {
+                return out[0];
+            }
+            return self.intern(Node::Mul(out.into_boxed_slice()));
+        }
         if !coeff.is_one() {
             let c = self.number(coeff);
             out.insert(0, c);

@@ -33,6 +33,15 @@ impl Cas {
 
     fn diff_node(&mut self, n: ExprId, s: Symbol, d: &HashMap<ExprId, ExprId>) -> ExprId {
         let zero = self.zero();
+        // A compound node whose children are all independent of `s` is independent too:
+        // skip rebuilding a sum of zeros.
+        if matches!(
+            self.node(n),
+            Node::Add(_) | Node::Mul(_) | Node::Pow(..) | Node::Func(..)
+        ) && self.children(n).iter().all(|c| d[c] == zero)
+        {
+            return zero;
+        }
         match self.node(n).clone() {
             Node::Num(_) | Node::Pi => zero,
             Node::Undefined => n,

@@ -131,7 +131,10 @@ impl Cas {
         if !coeff.numer().is_one() || numer.is_empty() {
             numer.insert(0, coeff.numer().to_string());
         }
-        if !coeff.denom().is_one() {
+        // A numeric denominator beside a sum in the denominator is written on its own
+        // (`x/2/(a + b)`): `x/(2*(a + b))` would parse as `x/(2*a + 2*b)`, another node.
+        let separate_number = !coeff.denom().is_one() && denom.iter().any(|d| d.starts_with('('));
+        if !coeff.denom().is_one() && !separate_number {
             denom.insert(0, coeff.denom().to_string());
         }
         let mut s = String::new();
@@ -139,6 +142,9 @@ impl Cas {
             s.push('-');
         }
         s.push_str(&numer.join("*"));
+        if separate_number {
+            let _ = write!(s, "/{}", coeff.denom());
+        }
         if !denom.is_empty() {
             s.push('/');
             if denom.len() == 1 {

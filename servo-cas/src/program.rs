@@ -1,7 +1,8 @@
 //! Common-subexpression elimination into a straight-line program.
 //!
 //! Hash-consing already shares every repeated subexpression; compiling the DAG reachable
-//! from the outputs in topological order gives each distinct node exactly one instruction.
+//! from the outputs in topological order gives each distinct node at most one instruction
+//! (instructions no output reads are removed).
 //! The program is flat — every operand is an input, a constant or an earlier temporary —
 //! and no instruction has more than [`Program::MAX_WIDTH`] operands (wide sums and products
 //! are split into partial results), so emitted code never nests deeply or grows wide.
@@ -86,12 +87,12 @@ impl Program {
         for n in cas.topological_order(outputs) {
             c.compile_node(cas, n)?;
         }
-        let outputs = outputs.iter().map(|o| c.memo[o]).collect();
-        Ok(Program {
+        let outputs: Vec<Operand> = outputs.iter().map(|o| c.memo[o]).collect();
+        Ok(eliminate_dead(Program {
             inputs: inputs.to_vec(),
             instructions: c.instructions,
             outputs,
-        })
+        }))
     }
 
     /// The number of instructions (temporaries).
@@ -295,5 +296,81 @@ impl Compiler {
             }
         }
         self.push(Op::Product { numer, denom })
+    }
+}
+
+/// Remove instructions that no output reads (a sum reads `b*c` for its term `-b*c`, so the
+/// instruction of `-b*c` itself may be dead) and renumber the rest, keeping their order.
+fn eliminate_dead(p: Program) -> Program {
+    let n = p.instructions.len();
+    let mut live = vec![false; n];
+    let mark = |o: &Operand, live: &mut Vec<bool>| {
+        if let Operand::Temp(i) = o {
+            live[*i as usize] = true;
+        }
+    };
+    for o in &p.outputs {
+        mark(o, &mut live);
+    }
+    for k in (0..n).rev() {
+        if live[k] {
+            for o in operands(&p.instructions[k]) {
+                mark(o, &mut live);
+            }
+        }
+    }
+    let mut new_index = vec![u32::MAX; n];
+    let mut next = 0u32;
+    for k in 0..n {
+        if live[k] {
+            new_index[k] = next;
+            next += 1;
+        }
+    }
+    let remap = |o: &Operand| match *o {
+        Operand::Temp(i) => Operand::Temp(new_index[i as usize]),
+        other => other,
+    };
+    let instructions = p
+        .instructions
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| live[*k])
+        .map(|(_, op)| map_operands(op, &remap))
+        .collect();
+    let outputs = p.outputs.iter().map(remap).collect();
+    Program {
+        inputs: p.inputs,
+        instructions,
+        outputs,
+    }
+}
+
+fn operands(op: &Op) -> Vec<&Operand> {
+    match op {
+        Op::Sum { plus: a, minus: b } | Op::Product { numer: a, denom: b } => {
+            a.iter().chain(b).collect()
+        }
+        Op::PowI(x, _) | Op::PowF(x, _) | Op::Sqrt(x) | Op::Func(_, x) => vec![x],
+        Op::Pow(x, y) => vec![x, y],
+    }
+}
+
+fn map_operands(op: &Op, f: &dyn Fn(&Operand) -> Operand) -> Op {
+    let all = |v: &[Operand]| v.iter().map(f).collect::<Vec<_>>();
+    match op {
+        Op::Sum { plus, minus } => Op::Sum {
+            plus: all(plus),
+            minus: all(minus),
+        },
+        Op::Product { numer, denom } => Op::Product {
+            numer: all(numer),
+            denom: all(denom),
+        },
+        Op::PowI(x, k) => Op::PowI(f(x), *k),
+        Op::PowF(x, r) => Op::PowF(f(x), *r),
+        Op::Pow(x, y) => Op::Pow(f(x), f(y)),
+        Op::Sqrt(x) => Op::Sqrt(f(x)),
+        Op::Func(g, x) => Op::Func(*g, f(x)),
     }
 }

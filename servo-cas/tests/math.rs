@@ -495,6 +495,12 @@ fn straight_line_program() {
     let out = prog.eval(&[xv, yv]);
     assert!((out[0] - (xv.sin() * yv + xv.sin().powi(2))).abs() < 1e-15);
     assert!((out[1] - (xv.sin() * yv - 1.0 / (xv + yv))).abs() < 1e-15);
+    // No dead instructions: `a - b*c` reads `b*c`, so `-b*c` gets no instruction of its own.
+    let e = parse(&mut cas, "a - b*c");
+    let abc: Vec<_> = ["a", "b", "c"].iter().map(|s| cas.symbol(s)).collect();
+    let prog = Program::compile(&mut cas, &abc, &[e]).unwrap();
+    assert_eq!(prog.len(), 2, "{:?}", prog.instructions);
+    assert_eq!(prog.eval(&[1.0, 2.0, 3.0]), [-5.0]);
     // A sum of 100 terms is split: no instruction is wider than MAX_WIDTH.
     let wide = (1..=100)
         .map(|i| format!("x^{i}"))
