@@ -176,6 +176,18 @@ impl Cas {
         self.add(&terms)
     }
 
+    /// Numerator and denominator as polynomials over one shared kernel list, padded to its
+    /// length; `None` if either cannot be expanded.
+    fn read_fraction(&mut self, n: ExprId, d: ExprId) -> Option<(Kernels, MPoly, MPoly)> {
+        let mut ks = Kernels::default();
+        let mut pn = self.read_mpoly(n, &mut ks).ok()?;
+        let mut pd = self.read_mpoly(d, &mut ks).ok()?;
+        let len = ks.list.len();
+        pn.pad(len);
+        pd.pad(len);
+        Some((ks, pn, pd))
+    }
+
     /// `n / d` as an expanded polynomial when the division is exact over the kernels (the
     /// divisions of Bareiss elimination are); otherwise the plain quotient `n * d^-1`.
     pub fn exact_quotient(&mut self, n: ExprId, d: ExprId) -> ExprId {
@@ -185,17 +197,13 @@ impl Cas {
         if n == self.zero() {
             return n;
         }
-        let mut ks = Kernels::default();
-        let (Ok(mut pn), Ok(mut pd)) = (self.read_mpoly(n, &mut ks), self.read_mpoly(d, &mut ks))
-        else {
+        let Some((ks, mut pn, mut pd)) = self.read_fraction(n, d) else {
             return self.div(n, d);
         };
         if pd.is_zero() {
             return self.undefined();
         }
         let len = ks.list.len();
-        pn.pad(len);
-        pd.pad(len);
         let sn = pn.normalize(len);
         let sd = pd.normalize(len);
         match pn.exact_div(&pd) {
@@ -211,9 +219,7 @@ impl Cas {
     /// denominator cancelled (`(m2 - m2*c^2)/(m1*m2 + m2^2)` → `(1 - c^2)/(m1 + m2)`), the
     /// denominator made monic in its leading term's sign.
     pub fn cancel_content(&mut self, n: ExprId, d: ExprId) -> ExprId {
-        let mut ks = Kernels::default();
-        let (Ok(mut pn), Ok(mut pd)) = (self.read_mpoly(n, &mut ks), self.read_mpoly(d, &mut ks))
-        else {
+        let Some((ks, pn, pd)) = self.read_fraction(n, d) else {
             return self.div(n, d);
         };
         if pd.is_zero() {
@@ -223,8 +229,6 @@ impl Cas {
             return self.zero();
         }
         let len = ks.list.len();
-        pn.pad(len);
-        pd.pad(len);
         // Monomial gcd: the minimum exponent of each kernel over both polynomials.
         let mut mins = vec![i64::MAX; len];
         let mut content = Rational::zero();

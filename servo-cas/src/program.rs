@@ -251,51 +251,34 @@ impl Compiler {
     }
 
     /// A sum, split into partial sums of at most `MAX_WIDTH` operands.
-    fn sum(&mut self, mut plus: Vec<Operand>, mut minus: Vec<Operand>) -> Operand {
-        while plus.len() + minus.len() > Program::MAX_WIDTH {
-            if plus.len() >= minus.len() {
-                let chunk: Vec<Operand> =
-                    plus.drain(..Program::MAX_WIDTH.min(plus.len())).collect();
-                let t = self.push(Op::Sum {
-                    plus: chunk,
-                    minus: Vec::new(),
-                });
-                plus.push(t);
-            } else {
-                let chunk: Vec<Operand> =
-                    minus.drain(..Program::MAX_WIDTH.min(minus.len())).collect();
-                let t = self.push(Op::Sum {
-                    plus: chunk,
-                    minus: Vec::new(),
-                });
-                minus.push(t);
-            }
-        }
-        self.push(Op::Sum { plus, minus })
+    fn sum(&mut self, plus: Vec<Operand>, minus: Vec<Operand>) -> Operand {
+        self.bounded(plus, minus, |plus, minus| Op::Sum { plus, minus })
     }
 
     /// A product, split into partial products of at most `MAX_WIDTH` operands.
-    fn product(&mut self, mut numer: Vec<Operand>, mut denom: Vec<Operand>) -> Operand {
-        while numer.len() + denom.len() > Program::MAX_WIDTH {
-            if numer.len() >= denom.len() {
-                let chunk: Vec<Operand> =
-                    numer.drain(..Program::MAX_WIDTH.min(numer.len())).collect();
-                let t = self.push(Op::Product {
-                    numer: chunk,
-                    denom: Vec::new(),
-                });
-                numer.push(t);
+    fn product(&mut self, numer: Vec<Operand>, denom: Vec<Operand>) -> Operand {
+        self.bounded(numer, denom, |numer, denom| Op::Product { numer, denom })
+    }
+
+    /// `make(pos, neg)`, with chunks of the longer side folded into partial results
+    /// (`make(chunk, [])`) until at most `MAX_WIDTH` operands remain.
+    fn bounded(
+        &mut self,
+        mut pos: Vec<Operand>,
+        mut neg: Vec<Operand>,
+        make: fn(Vec<Operand>, Vec<Operand>) -> Op,
+    ) -> Operand {
+        while pos.len() + neg.len() > Program::MAX_WIDTH {
+            let side = if pos.len() >= neg.len() {
+                &mut pos
             } else {
-                let chunk: Vec<Operand> =
-                    denom.drain(..Program::MAX_WIDTH.min(denom.len())).collect();
-                let t = self.push(Op::Product {
-                    numer: chunk,
-                    denom: Vec::new(),
-                });
-                denom.push(t);
-            }
+                &mut neg
+            };
+            let chunk: Vec<Operand> = side.drain(..Program::MAX_WIDTH.min(side.len())).collect();
+            let t = self.push(make(chunk, Vec::new()));
+            side.push(t);
         }
-        self.push(Op::Product { numer, denom })
+        self.push(make(pos, neg))
     }
 }
 
