@@ -27,6 +27,8 @@ pub struct Cas {
     pub(crate) diff_memo: HashMap<(ExprId, Symbol), ExprId>,
     pub(crate) expand_memo: HashMap<ExprId, ExprId>,
     pub(crate) simplify_memo: HashMap<ExprId, ExprId>,
+    /// `primitive_sum` runs on every product holding a sum; its answer never changes.
+    primitive_memo: HashMap<ExprId, (Rational, ExprId)>,
 }
 
 impl Default for Cas {
@@ -46,6 +48,7 @@ impl Cas {
             diff_memo: HashMap::new(),
             expand_memo: HashMap::new(),
             simplify_memo: HashMap::new(),
+            primitive_memo: HashMap::new(),
         };
         cas.intern(Node::Num(Rational::zero()));
         cas.intern(Node::Num(Rational::one()));
@@ -241,6 +244,15 @@ impl Cas {
     /// A sum as `g * P` with `P` primitive: rational content 1 and its first non-constant
     /// term's coefficient positive (`-2*z - 2` → `(-2, z + 1)`).
     fn primitive_sum(&mut self, sum: ExprId) -> (Rational, ExprId) {
+        if let Some(hit) = self.primitive_memo.get(&sum) {
+            return hit.clone();
+        }
+        let result = self.primitive_sum_uncached(sum);
+        self.primitive_memo.insert(sum, result.clone());
+        result
+    }
+
+    fn primitive_sum_uncached(&mut self, sum: ExprId) -> (Rational, ExprId) {
         let Node::Add(terms) = self.node(sum).clone() else {
             return (Rational::one(), sum);
         };
@@ -583,6 +595,18 @@ impl Cas {
             Node::Func(Func::Exp, x) => {
                 let e = self.mul(&[x, exponent]);
                 return self.func(Func::Exp, e);
+            }
+            Node::Add(_) if exp_int.is_some() => {
+                // A sum under an integer power is kept primitive like a bare sum factor, its
+                // content pulled out: (1 - x)^-1 = -(x - 1)^-1. Otherwise `1/((1 - x)*y)`
+                // and `-1/((x - 1)*y)` would be two nodes for one value.
+                let (g, p) = self.primitive_sum(base);
+                if p != base {
+                    let gn = self.number(g);
+                    let gp = self.pow(gn, exponent);
+                    let pp = self.pow(p, exponent);
+                    return self.mul(&[gp, pp]);
+                }
             }
             _ => {}
         }

@@ -12,10 +12,25 @@ impl Cas {
         if let Some(&d) = self.diff_memo.get(&(e, s)) {
             return d;
         }
+        // Post-order over the nodes not yet memoised: a memoised subtree is not entered
+        // again, so differentiating many roots that share a DAG costs its size once.
         let mut local: HashMap<ExprId, ExprId> = HashMap::new();
-        for n in self.topological_order(&[e]) {
+        let mut stack: Vec<(ExprId, bool)> = vec![(e, false)];
+        while let Some((n, expanded)) = stack.pop() {
+            if local.contains_key(&n) {
+                continue;
+            }
             if let Some(&d) = self.diff_memo.get(&(n, s)) {
                 local.insert(n, d);
+                continue;
+            }
+            if !expanded {
+                stack.push((n, true));
+                for c in self.children(n).into_iter().rev() {
+                    if !local.contains_key(&c) {
+                        stack.push((c, false));
+                    }
+                }
                 continue;
             }
             let d = self.diff_node(n, s, &local);

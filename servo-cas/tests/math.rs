@@ -79,7 +79,26 @@ fn canonical_form() {
         ("sin(x - y) + sin(y - x)", "0"),
         ("0.5*m*v^2", "m*v^2/2"),
         ("1e-3*k", "k/1000"),
+        // A sum under an integer power is one node whatever its sign or content.
+        ("1/(1 - x) + 1/(x - 1)", "0"),
+        ("(2*x + 2)^-1", "1/(2*(x + 1))"),
+        ("x/3/((x - 1)*(1/(2*x) + y))", "2*x/(3*(x - 1)*(1/x + 2*y))"),
     ]);
+}
+
+/// Printing then parsing gives back the same node, also for sums in denominators.
+#[test]
+fn print_parse_round_trip_of_denominator_sums() {
+    let mut cas = Cas::new();
+    for text in [
+        "x/3/((x - 1)*(1/(2*x) + y))",
+        "x^2/((x - 1)*(x - y/x^2)) + x^2/(x - y/x^2)",
+        "-1/((1 - x)*y)",
+    ] {
+        let e = parse(&mut cas, text);
+        let printed = cas.print(e);
+        assert_eq!(parse(&mut cas, &printed), e, "{text} printed as {printed}");
+    }
 }
 
 #[test]

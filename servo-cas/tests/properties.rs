@@ -424,6 +424,8 @@ where
         // but bound the time a failing property spends shrinking.
         max_shrink_iters: 20_000,
         max_shrink_time: 4_000,
+        // Non-finite samples are rejected (about a third of them); allow that at any count.
+        max_global_rejects: cases(),
         ..Config::default()
     };
     // A fixed seed: CI runs are reproducible (set PROPTEST_CASES to explore more cases).
@@ -613,8 +615,15 @@ fn derivative_matches_finite_difference() {
                 let truncation = (fd2 - fd).abs() / 3.0;
                 let rounding = samples.iter().map(|s| s.err).fold(0.0, f64::max) / H;
                 let d_rounding = eval_error_bound(&cas, de, &syms, p);
+                // The truncation estimate aliases where the function oscillates on a scale
+                // below H (e.g. cos(1/x^3) near 0): there the derivative itself changes by a
+                // large fraction across the stencil, and no difference quotient resolves it.
+                let unresolved = [-2.0 * H, 2.0 * H].iter().any(|dx| {
+                    let q = cas_eval(&cas, de, &syms, [p[0] + dx, p[1], p[2]]);
+                    (q - d).abs() > 1e-2 * (1.0 + d.abs())
+                });
                 // NaN `d` makes `tol` NaN and these comparisons false: never skipped.
-                if truncation + rounding > 0.1 * tol || d_rounding > 0.1 * tol {
+                if truncation + rounding > 0.1 * tol || d_rounding > 0.1 * tol || unresolved {
                     bump(&stats.skip_conditioning);
                     continue;
                 }
@@ -700,7 +709,6 @@ fn program_matches_eval() {
 // ---- e. printing and parsing ---------------------------------------------------------------
 
 #[test]
-#[ignore = "known open defect (issue 2 note): a coefficient beside a sum in a denominator, e.g. `x/3/((x - 1)*(1/(2*x) + y))`, re-parses to a different but equal node; run with --ignored"]
 fn print_parse_round_trip() {
     run("e. print/parse", ast(), |ast, stats| {
         let (mut cas, syms, vars) = arena();
