@@ -287,6 +287,9 @@ impl Cas {
                 found: format!("{}×{} and {}×{}", a.rows, a.cols, b.rows, b.cols),
             });
         }
+        if n == 0 {
+            return Ok((Matrix::zeros(0, b.cols, self.zero()), self.one()));
+        }
         let mut aug = Vec::with_capacity(n * (n + b.cols));
         for i in 0..n {
             aug.extend_from_slice(a.row(i));

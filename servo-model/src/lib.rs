@@ -7,9 +7,17 @@
 //! Status: the parser exists; lowering, analysis (issue 3), formulations and emission
 //! (issue 4) are not implemented yet.
 
+pub mod analysis;
 pub mod ast;
 pub mod diagnostic;
+pub mod lower;
+pub mod model;
 pub mod parser;
 
+pub use analysis::{
+    Analysis, AnalysisError, Realization, analyze, coupling_matrix, transfer_function,
+};
 pub use diagnostic::{Diagnostic, Diagnostics};
-pub use parser::{parse_models, parse_source};
+pub use lower::{compile_source, constant_value, lower};
+pub use model::{Form, Model, Output, Parameter};
+pub use parser::{parse_expression, parse_models, parse_source};

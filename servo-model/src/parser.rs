@@ -77,6 +77,33 @@ pub fn parse_models(ts: TokenStream) -> Result<Vec<ModelAst>, Diagnostics> {
     }
 }
 
+/// Parse one expression in the DSL's grammar (the value of `--param name=value`).
+pub fn parse_expression(src: &str) -> Result<Expr, Diagnostics> {
+    let ts = match TokenStream::from_str(src) {
+        Ok(ts) => ts,
+        Err(e) => {
+            let mut d = Diagnostics::default();
+            d.push(e.span(), format!("cannot tokenize `{src}`: {e}"));
+            return Err(d);
+        }
+    };
+    let mut p = Parser {
+        diags: Diagnostics::default(),
+    };
+    let mut c = Cursor::new(ts, Span::call_site());
+    if c.at_end() {
+        p.diags
+            .push(c.end_span, "expected an expression, found nothing");
+        return Err(p.diags);
+    }
+    let e = p.expr(&mut c, 0);
+    p.expect_end(&c, "the expression");
+    match e {
+        Some(e) if p.diags.is_empty() => Ok(e),
+        _ => Err(p.diags),
+    }
+}
+
 /// A position in a token list.
 struct Cursor {
     toks: Vec<TokenTree>,
@@ -772,7 +799,7 @@ impl Parser {
 }
 
 /// The keyword closest to `word` by edit distance, if it is close (≤ 2 edits).
-fn closest<'a>(word: &str, candidates: &[&'a str]) -> Option<&'a str> {
+pub(crate) fn closest<'a>(word: &str, candidates: &[&'a str]) -> Option<&'a str> {
     candidates
         .iter()
         .map(|k| (edit_distance(word, k), *k))
