@@ -1,14 +1,41 @@
-//! servo-cli: the `servo` command-line tool.
+//! servo-cli: the `servo` command-line tool (DESIGN.md, "The CLI `servo`").
 //!
-//! It will analyse, solve, simulate and generate code for models written in the servo DSL
-//! without writing Rust (`servo analyze`, `servo solve`, `servo simulate`, `servo codegen`),
-//! and reproduce the seed paper's tables and figures (`servo paper`), on top of `servo-model`
-//! and `servo-runtime`.
-//!
-//! Not implemented yet: see issues 3, 5 and 6. The binary only reports that and exits with
-//! status 2.
+//! `servo analyze` is implemented; `solve`, `simulate`, `codegen` and `paper` arrive with the
+//! issues that build the formulations, the runtime and the paper reproduction.
 
-fn main() {
-    eprintln!("servo: the command-line tool is not implemented yet (see issues 3, 5 and 6)");
-    std::process::exit(2);
+mod analyze;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Inverse models of underactuated mechanical systems by servo-constraints.
+#[derive(Parser)]
+#[command(name = "servo", version, about, after_help = "solve, simulate, codegen and paper are not available yet.")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Analyse a model: P, realization, relative degree, DAE index, internal and zero dynamics.
+    Analyze(analyze::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Analyze(args) => analyze::run(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprint!("{message}");
+            if !message.ends_with('\n') {
+                eprintln!();
+            }
+            ExitCode::FAILURE
+        }
+    }
 }

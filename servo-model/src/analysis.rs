@@ -99,11 +99,14 @@ pub struct TransferFunction {
 }
 
 impl TransferFunction {
-    /// `(n0 + n1*s + ...)/(d0 + ...)` as servo-cas prints the polynomials.
+    /// `(k2 + d2*s) / (m1*m2*s^4 + ...)`: each polynomial in descending powers of s, the
+    /// coefficients printed by servo-cas.
     pub fn display(&self, cas: &mut Cas) -> String {
-        let n = polynomial(cas, &self.numerator, self.s);
-        let d = polynomial(cas, &self.denominator, self.s);
-        format!("({}) / ({})", cas.print(n), cas.print(d))
+        format!(
+            "({}) / ({})",
+            polynomial_text(cas, &self.numerator),
+            polynomial_text(cas, &self.denominator)
+        )
     }
 
     /// The numerator and denominator as expressions in s.
@@ -113,6 +116,48 @@ impl TransferFunction {
             polynomial(cas, &self.denominator, self.s),
         )
     }
+}
+
+/// `c_n s^n + … + c_0`, highest power first, zero terms left out.
+fn polynomial_text(cas: &mut Cas, coeffs: &[ExprId]) -> String {
+    let mut out = String::new();
+    for (k, c) in coeffs.iter().enumerate().rev() {
+        if cas.is_zero_literal(*c) {
+            continue;
+        }
+        let (sign, magnitude) = match cas.as_number(*c) {
+            Some(r) if r < &servo_cas::Rational::from_integer(0.into()) => {
+                let m = cas.neg(*c);
+                ("-", m)
+            }
+            _ => ("+", *c),
+        };
+        let text = cas.print(magnitude);
+        let is_sum = matches!(cas.node(magnitude), servo_cas::Node::Add(_));
+        let coefficient = if is_sum { format!("({text})") } else { text };
+        let power = match k {
+            0 => String::new(),
+            1 => "s".to_owned(),
+            _ => format!("s^{k}"),
+        };
+        let term = match (coefficient.as_str(), power.is_empty()) {
+            (c, true) => c.to_owned(),
+            ("1", false) => power,
+            (c, false) => format!("{c}*{power}"),
+        };
+        if out.is_empty() {
+            if sign == "-" {
+                out.push('-');
+            }
+        } else {
+            out.push_str(&format!(" {sign} "));
+        }
+        out.push_str(&term);
+    }
+    if out.is_empty() {
+        out.push('0');
+    }
+    out
 }
 
 fn polynomial(cas: &mut Cas, coeffs: &[ExprId], s: Symbol) -> ExprId {
@@ -143,6 +188,10 @@ pub struct Analysis {
     pub outputs: Vec<String>,
     /// Number of Lagrange multipliers.
     pub multipliers: usize,
+    /// The parameter values analysed at: (name, exact value printed, value).
+    pub parameters: Vec<(String, String, f64)>,
+    /// The output functions at those values, printed.
+    pub output_functions: Vec<String>,
     /// P(y) printed by servo-cas, at the parameter values.
     pub p: Vec<Vec<String>>,
     /// P at the equilibrium.
@@ -884,6 +933,16 @@ pub fn analyze(
 ) -> Result<Analysis, AnalysisError> {
     let values = model.parameter_values(overrides);
     let mut m = model.at_values(&values);
+    let parameters = model
+        .parameters
+        .iter()
+        .map(|p| {
+            let v = values[&p.symbol];
+            let f = m.cas.eval_constant(v).unwrap_or(f64::NAN);
+            (p.name.clone(), m.cas.print(v), f)
+        })
+        .collect();
+    let output_functions = m.outputs.iter().map(|o| m.cas.print(o.expr)).collect();
     let mut warnings = Vec::new();
 
     // P and the realization.
@@ -1006,6 +1065,8 @@ pub fn analyze(
         inputs: m.names(&m.inputs),
         outputs: m.outputs.iter().map(|o| o.name.clone()).collect(),
         multipliers: m.constraints.len(),
+        parameters,
+        output_functions,
         p: p_text,
         p_numeric,
         p_rank,

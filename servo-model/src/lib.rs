@@ -4,8 +4,8 @@
 //! parse ([`parser`], a spanned [`ast`] and all errors as [`Diagnostics`]) → lower (names
 //! resolved, expressions built in the CAS) → validate → analyse → formulate → emit.
 //!
-//! Status: the parser exists; lowering, analysis (issue 3), formulations and emission
-//! (issue 4) are not implemented yet.
+//! Status: parsing, lowering, analysis and the report exist (issue 3); formulations and
+//! emission (issue 4) are not implemented yet.
 
 pub mod analysis;
 pub mod ast;
@@ -13,6 +13,7 @@ pub mod diagnostic;
 pub mod lower;
 pub mod model;
 pub mod parser;
+pub mod report;
 
 pub use analysis::{
     Analysis, AnalysisError, Realization, analyze, coupling_matrix, transfer_function,
@@ -20,4 +21,5 @@ pub use analysis::{
 pub use diagnostic::{Diagnostic, Diagnostics};
 pub use lower::{compile_source, constant_value, lower};
 pub use model::{Form, Model, Output, Parameter};
+pub use report::text_report;
 pub use parser::{parse_expression, parse_models, parse_source};

@@ -1,0 +1,63 @@
+//! MIMO cases the seed does not tabulate, derived by hand: a mixed realization with a
+//! vector relative degree, and a singular decoupling matrix where the index still comes out.
+
+use std::collections::HashMap;
+
+use servo_model::{Realization, analyze, compile_source};
+
+fn analysis(src: &str) -> servo_model::Analysis {
+    let models = compile_source(src, &HashMap::new()).unwrap_or_else(|d| panic!("{}", d.render("test", src)));
+    analyze(&models[0], &HashMap::new()).expect("analysis")
+}
+
+/// Three unit masses in a free chain (springs k between neighbours), F1 on mass 1, F2 on
+/// mass 3, outputs z1 = x1 and z2 = x2. By hand: P = H M⁻¹ B = [[1/m, 0], [0, 0]] (rank 1,
+/// mixed); z1'' carries F1 (r1 = 2); z2'' = k(x1 − 2x2 + x3)/m, so z2'''' carries
+/// k(F1 + F2)/m² (r2 = 4). The decoupling matrix [[1/m, 0], [k/m², k/m²]] is regular:
+/// r = (2, 4), index max r + 1 = 5, internal dynamics 6 − 6 = 0.
+#[test]
+fn mixed_realization_with_a_vector_relative_degree() {
+    let a = analysis(
+        r#"
+model ThreeMasses {
+    parameters { m = 1, k = 5 }
+    coordinates { x1, x2, x3 }
+    inputs { F1, F2 }
+    kinetic_energy = m/2*der(x1)^2 + m/2*der(x2)^2 + m/2*der(x3)^2;
+    potential_energy = k/2*(x2 - x1)^2 + k/2*(x3 - x2)^2;
+    generalized_forces { x1 = F1, x3 = F2 }
+    outputs { z1 = x1, z2 = x2 }
+}
+"#,
+    );
+    assert_eq!(a.p_rank, 1);
+    assert_eq!(a.realization, Realization::Mixed);
+    assert_eq!(a.p, [["1", "0"], ["0", "0"]]);
+    assert_eq!(a.relative_degree, Some(vec![2, 4]));
+    assert_eq!(a.dae_index, 5);
+    assert_eq!(a.internal_dynamics_dim, 0);
+    assert!(a.flat);
+}
+
+/// w1' = u1, w2' = w3, w3' = u2, outputs z1 = w1 and z2 = w1 + w2. Both outputs have
+/// relative degree 1 with the same row [1, 0]: the decoupling matrix is singular, so there is
+/// no vector relative degree. By hand the inverse is u1 = z1', w3 = z2' − z1',
+/// u2 = z2'' − z1'': u̇2 needs z''' , so the index is 3, and every state is fixed by the
+/// outputs (internal dynamics 0).
+#[test]
+fn singular_decoupling_matrix_still_has_an_index() {
+    let a = analysis(
+        r#"
+model Singular {
+    states { w1, w2, w3 }
+    inputs { u1, u2 }
+    dynamics { der(w1) = u1, der(w2) = w3, der(w3) = u2 }
+    outputs { z1 = w1, z2 = w1 + w2 }
+}
+"#,
+    );
+    assert_eq!(a.relative_degree, None);
+    assert_eq!(a.dae_index, 3);
+    assert_eq!(a.internal_dynamics_dim, 0);
+    assert!(a.verdict().contains("DAE index 3"), "{}", a.verdict());
+}
