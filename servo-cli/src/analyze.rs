@@ -28,9 +28,19 @@ pub struct Args {
 
 /// Run the command; `Err` carries the whole message for stderr.
 pub fn run(args: &Args) -> Result<(), String> {
-    let (model, overrides) = load(&args.file, args.model.as_deref(), &args.params, &args.consts)?;
-    let analysis = servo_model::analyze(&model, &overrides)
-        .map_err(|e| format!("error: {}: cannot analyse model `{}`: {e}", args.file.display(), model.name))?;
+    let (model, overrides) = load(
+        &args.file,
+        args.model.as_deref(),
+        &args.params,
+        &args.consts,
+    )?;
+    let analysis = servo_model::analyze(&model, &overrides).map_err(|e| {
+        format!(
+            "error: {}: cannot analyse model `{}`: {e}",
+            args.file.display(),
+            model.name
+        )
+    })?;
     if args.json {
         let text = serde_json::to_string_pretty(&to_json(&analysis))
             .map_err(|e| format!("error: cannot write JSON: {e}"))?;
@@ -49,12 +59,13 @@ pub fn load(
     consts: &[String],
 ) -> Result<(Model, HashMap<Symbol, ExprId>), String> {
     let shown = file.display().to_string();
-    let src = std::fs::read_to_string(file).map_err(|e| format!("error: cannot read {shown}: {e}"))?;
+    let src =
+        std::fs::read_to_string(file).map_err(|e| format!("error: cannot read {shown}: {e}"))?;
     let mut sizes = HashMap::new();
     for c in consts {
-        let (k, v) = c
-            .split_once('=')
-            .ok_or_else(|| format!("error: `--const {c}`: expected NAME=INTEGER, e.g. `--const f=4`"))?;
+        let (k, v) = c.split_once('=').ok_or_else(|| {
+            format!("error: `--const {c}`: expected NAME=INTEGER, e.g. `--const f=4`")
+        })?;
         let v: i64 = v
             .trim()
             .parse()
@@ -75,21 +86,28 @@ pub fn load(
                     names.join(", ")
                 ));
             }
-            models.into_iter().next().ok_or_else(|| format!("error: {shown} declares no model"))?
+            models
+                .into_iter()
+                .next()
+                .ok_or_else(|| format!("error: {shown} declares no model"))?
         }
     };
     let mut overrides = HashMap::new();
     for p in params {
-        let (k, v) = p
-            .split_once('=')
-            .ok_or_else(|| format!("error: `--param {p}`: expected NAME=VALUE, e.g. `--param alpha=pi/4`"))?;
+        let (k, v) = p.split_once('=').ok_or_else(|| {
+            format!("error: `--param {p}`: expected NAME=VALUE, e.g. `--param alpha=pi/4`")
+        })?;
         let k = k.trim();
         let Some(symbol) = model.parameter(k).map(|p| p.symbol) else {
             let known: Vec<&str> = model.parameters.iter().map(|p| p.name.as_str()).collect();
             return Err(format!(
                 "error: `--param {p}`: model `{}` has no parameter `{k}` (its parameters: {})",
                 model.name,
-                if known.is_empty() { "none".to_owned() } else { known.join(", ") }
+                if known.is_empty() {
+                    "none".to_owned()
+                } else {
+                    known.join(", ")
+                }
             ));
         };
         let value = servo_model::constant_value(&mut model.cas, v)
@@ -101,14 +119,21 @@ pub fn load(
 
 /// DESIGN.md's keys first, in its order, then the extras.
 fn to_json(a: &Analysis) -> Value {
-    let zeros: Vec<Value> = a.zero_dynamics_eigenvalues.iter().map(|z| json!([z[0], z[1]])).collect();
+    let zeros: Vec<Value> = a
+        .zero_dynamics_eigenvalues
+        .iter()
+        .map(|z| json!([z[0], z[1]]))
+        .collect();
     let params: serde_json::Map<String, Value> = a
         .parameters
         .iter()
         .map(|(n, exact, v)| (n.clone(), json!({ "value": v, "exact": exact })))
         .collect();
-    let equilibrium: serde_json::Map<String, Value> =
-        a.equilibrium.iter().map(|(n, v)| (n.clone(), json!(v))).collect();
+    let equilibrium: serde_json::Map<String, Value> = a
+        .equilibrium
+        .iter()
+        .map(|(n, v)| (n.clone(), json!(v)))
+        .collect();
     json!({
         "model": a.model,
         "coordinates": a.coordinates,

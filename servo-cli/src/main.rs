@@ -11,7 +11,12 @@ use clap::{Parser, Subcommand};
 
 /// Inverse models of underactuated mechanical systems by servo-constraints.
 #[derive(Parser)]
-#[command(name = "servo", version, about, after_help = "solve, simulate, codegen and paper are not available yet.")]
+#[command(
+    name = "servo",
+    version,
+    about,
+    after_help = "solve, simulate, codegen and paper are not available yet."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -27,9 +27,22 @@ fn json(args: &[&str]) -> serde_json::Value {
 fn json_has_design_keys() {
     let v = json(&["analyze", "models/mass_on_car.servo", "--json"]);
     for key in [
-        "model", "coordinates", "inputs", "outputs", "multipliers", "P", "P_numeric", "P_rank",
-        "realization", "relative_degree", "dae_index", "internal_dynamics_dim", "flat",
-        "zero_dynamics_eigenvalues", "minimum_phase", "warnings",
+        "model",
+        "coordinates",
+        "inputs",
+        "outputs",
+        "multipliers",
+        "P",
+        "P_numeric",
+        "P_rank",
+        "realization",
+        "relative_degree",
+        "dae_index",
+        "internal_dynamics_dim",
+        "flat",
+        "zero_dynamics_eigenvalues",
+        "minimum_phase",
+        "warnings",
     ] {
         assert!(v.get(key).is_some(), "missing key {key}");
     }
@@ -48,7 +61,15 @@ fn json_has_design_keys() {
 /// `--param` with exact values: at alpha = pi/4 Eq. 4.6 gives P = (1/2)/(1 + 1/2) = 1/3.
 #[test]
 fn params_are_exact() {
-    let v = json(&["analyze", "models/mass_on_car.servo", "--param", "alpha=pi/4", "--param", "d=1", "--json"]);
+    let v = json(&[
+        "analyze",
+        "models/mass_on_car.servo",
+        "--param",
+        "alpha=pi/4",
+        "--param",
+        "d=1",
+        "--json",
+    ]);
     assert_eq!(v["P"], serde_json::json!([["1/3"]]));
     assert_eq!(v["realization"], "orthogonal");
     assert_eq!(v["relative_degree"], serde_json::json!([2]));
@@ -61,7 +82,10 @@ fn params_are_exact() {
 #[test]
 fn const_overrides_sizes() {
     let v = json(&["analyze", "models/chain.servo", "--const", "f=3", "--json"]);
-    assert_eq!(v["coordinates"], serde_json::json!(["x[1]", "x[2]", "x[3]"]));
+    assert_eq!(
+        v["coordinates"],
+        serde_json::json!(["x[1]", "x[2]", "x[3]"])
+    );
     assert_eq!(v["relative_degree"], serde_json::json!([6]));
     assert_eq!(v["dae_index"], 7);
 }
@@ -81,8 +105,16 @@ fn report_has_the_verdict() {
 fn bad_invocations_fail_clearly() {
     let (ok, _, err) = servo(&["analyze", "models/mass_on_car.servo", "--param", "beta=1"]);
     assert!(!ok);
-    assert!(err.contains("no parameter `beta`") && err.contains("alpha"), "{err}");
-    let (ok, _, err) = servo(&["analyze", "models/mass_on_car.servo", "--param", "alpha=1/0"]);
+    assert!(
+        err.contains("no parameter `beta`") && err.contains("alpha"),
+        "{err}"
+    );
+    let (ok, _, err) = servo(&[
+        "analyze",
+        "models/mass_on_car.servo",
+        "--param",
+        "alpha=1/0",
+    ]);
     assert!(!ok);
     assert!(err.contains("division by zero"), "{err}");
     let (ok, _, err) = servo(&["analyze", "models/chain.servo", "--const", "f=x"]);
@@ -105,7 +137,10 @@ fn model_errors_point_at_the_token() {
     std::fs::write(&file, "model Bad {\n    coordinates { x }\n    inputs { F }\n    kinetic_energy = m/2*der(x)^2;\n    generalized_forces { x = F }\n    outputs { z = x }\n}\n").unwrap();
     let (ok, _, err) = servo(&["analyze", file.to_str().unwrap()]);
     assert!(!ok);
-    assert!(err.contains("bad.servo:4:22: error: unknown name `m`"), "{err}");
+    assert!(
+        err.contains("bad.servo:4:22: error: unknown name `m`"),
+        "{err}"
+    );
     assert!(err.contains('^'), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -217,6 +217,8 @@ pub struct Analysis {
     /// The equilibrium with the outputs at zero: (name, value) for coordinates, states,
     /// multipliers and inputs.
     pub equilibrium: Vec<(String, f64)>,
+    /// The value every output has at that equilibrium (0 unless there is none there).
+    pub equilibrium_outputs: f64,
     /// Things the user should know (rank loss at the equilibrium, …).
     pub warnings: Vec<String>,
 }
@@ -555,6 +557,38 @@ fn relative_degrees(model: &mut Model) -> Result<(Vec<Option<usize>>, usize), An
 
 // ---- index reduction ----------------------------------------------------------------------
 
+/// The rank of `j` at a pseudo-random point (all free symbols in [0.3, 1.7], fixed seed), or
+/// `None` if it cannot be evaluated there. A rank found this way is a lower bound of the
+/// generic rank, and equals it unless the point is special (probability zero).
+fn sampled_rank(cas: &Cas, j: &Matrix) -> Option<usize> {
+    let mut symbols: Vec<Symbol> = j
+        .entries()
+        .iter()
+        .flat_map(|e| cas.free_symbols(*e))
+        .collect();
+    symbols.sort();
+    symbols.dedup();
+    let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut env = HashMap::new();
+    for s in symbols {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        env.insert(s, 0.3 + 1.4 * ((state >> 11) as f64 / (1u64 << 53) as f64));
+    }
+    let rows: Vec<Vec<f64>> = (0..j.rows())
+        .map(|r| {
+            (0..j.cols())
+                .map(|c| cas.eval(j.get(r, c), &env).unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    match numeric_rank(&rows) {
+        usize::MAX => None,
+        r => Some(r),
+    }
+}
+
 /// The differentiation index and the number of hidden (state-only) constraints.
 fn index_by_reduction(model: &mut Model) -> Result<(usize, usize), AnalysisError> {
     let lambdas = multiplier_symbols(model);
@@ -575,8 +609,9 @@ fn index_by_reduction(model: &mut Model) -> Result<(usize, usize), AnalysisError
     let mut hidden = 0;
     for step in 0..=dim + rows.len() {
         let j = jacobian(&mut model.cas, &rows, &mu);
-        let rank = model.cas.rank(&j);
-        if rank == mu.len() {
+        // Full rank at one point is full generic rank (the last step's entries can be large
+        // for the symbolic elimination); anything less is settled exactly.
+        if sampled_rank(&model.cas, &j) == Some(mu.len()) || model.cas.rank(&j) == mu.len() {
             return Ok((step + 1, hidden));
         }
         // Rows that reach μ independently are kept; the combinations free of μ are
@@ -625,8 +660,54 @@ struct Equilibrium {
     values: Vec<f64>,
 }
 
-/// Newton on `q(y, 0, w) + C_gᵀλ + B u = 0`, `c_g = 0`, `f(y, 0, w, u) = 0`, `z = 0`.
-fn equilibrium(model: &mut Model, lambdas: &[Symbol]) -> Result<Equilibrium, String> {
+/// The equilibrium with the outputs at zero; where there is none (a crane's load cannot hang
+/// at the height of its trolley), with the outputs at −1, then at 1. Each from the origin,
+/// then from a point off it (constraint gradients often vanish at the origin).
+fn equilibrium(
+    model: &mut Model,
+    lambdas: &[Symbol],
+    p: &Matrix,
+) -> Result<(Equilibrium, f64), String> {
+    let mut first_error = None;
+    for target in [0.0, -1.0, 1.0] {
+        for offset in [0.0, 0.5] {
+            match equilibrium_at(model, lambdas, target, offset) {
+                Ok(eq) => {
+                    // A singular configuration (a rope of length 0) is no operating point.
+                    let env: HashMap<Symbol, f64> = eq
+                        .symbols
+                        .iter()
+                        .copied()
+                        .zip(eq.values.iter().copied())
+                        .collect();
+                    let regular = p
+                        .entries()
+                        .iter()
+                        .all(|e| model.cas.eval(*e, &env).is_ok_and(f64::is_finite));
+                    if regular {
+                        return Ok((eq, target));
+                    }
+                    first_error.get_or_insert_with(|| {
+                        "the equilibrium found is a singular configuration".to_owned()
+                    });
+                }
+                Err(e) => {
+                    first_error.get_or_insert(e);
+                }
+            }
+        }
+    }
+    Err(first_error.unwrap_or_default())
+}
+
+/// Newton on `q(y, 0, w) + C_gᵀλ + B u = 0`, `c_g = 0`, `f(y, 0, w, u) = 0`, `z = target`,
+/// starting at `offset` in every unknown.
+fn equilibrium_at(
+    model: &mut Model,
+    lambdas: &[Symbol],
+    target: f64,
+    offset: f64,
+) -> Result<Equilibrium, String> {
     let n = model.coordinates.len();
     let cg = constraint_jacobian(model);
     let mut eqs = Vec::new();
@@ -654,8 +735,9 @@ fn equilibrium(model: &mut Model, lambdas: &[Symbol]) -> Result<Equilibrium, Str
     for f in model.dynamics.clone() {
         eqs.push(model.cas.substitute(f, &still));
     }
+    let target_e = servo_cas::number::from_f64(target).map_or(zero, |r| model.cas.number(r));
     for o in model.outputs.clone() {
-        eqs.push(o.expr);
+        eqs.push(model.cas.sub(o.expr, target_e));
     }
     let mut symbols: Vec<Symbol> = model.coordinates.clone();
     symbols.extend(&model.states);
@@ -663,7 +745,7 @@ fn equilibrium(model: &mut Model, lambdas: &[Symbol]) -> Result<Equilibrium, Str
     symbols.extend(&model.inputs);
     let jac = jacobian(&mut model.cas, &eqs, &symbols);
     let size = symbols.len();
-    let mut x = vec![0.0; size];
+    let mut x = vec![offset; size];
     let eval = |cas: &Cas, e: ExprId, x: &[f64]| -> Result<f64, String> {
         let env: HashMap<Symbol, f64> = symbols.iter().copied().zip(x.iter().copied()).collect();
         cas.eval(e, &env).map_err(|e| e.to_string())
@@ -687,6 +769,9 @@ fn equilibrium(model: &mut Model, lambdas: &[Symbol]) -> Result<Equilibrium, Str
             }
         }
         let rhs = nalgebra::DVector::from_vec(f.iter().map(|v| -v).collect());
+        if j.iter().any(|v| !v.is_finite()) {
+            return Err("non-finite Jacobian of the equilibrium equations".to_owned());
+        }
         let dx = j
             .lu()
             .solve(&rhs)
@@ -902,6 +987,9 @@ fn polynomial_roots(coeffs: &[f64]) -> Vec<[f64; 2]> {
     while c.last().is_some_and(|x| *x == 0.0) {
         c.pop();
     }
+    if c.iter().any(|x| !x.is_finite()) {
+        return Vec::new();
+    }
     let deg = c.len().saturating_sub(1);
     if deg == 0 {
         return Vec::new();
@@ -983,8 +1071,17 @@ pub fn analyze(
 
     // The equilibrium, P there, the linearization.
     let lambdas = multiplier_symbols(&mut m);
-    let eq = match equilibrium(&mut m, &lambdas) {
-        Ok(eq) => eq,
+    let mut equilibrium_outputs = 0.0;
+    let eq = match equilibrium(&mut m, &lambdas, &p) {
+        Ok((eq, target)) => {
+            equilibrium_outputs = target;
+            if target != 0.0 {
+                warnings.push(format!(
+                    "there is no equilibrium with the outputs at zero; P_numeric and the zeros are taken at the equilibrium with every output at {target}"
+                ));
+            }
+            eq
+        }
         Err(why) => {
             warnings.push(format!(
                 "no equilibrium with the outputs at zero was found ({why}); P_numeric and the zeros are taken at the origin"
@@ -1079,13 +1176,18 @@ pub fn analyze(
         minimum_phase,
         transfer_function,
         equilibrium: equilibrium_named,
+        equilibrium_outputs,
         warnings,
     })
 }
 
+/// Rank by singular values; `usize::MAX` (no comparison) when an entry is not finite.
 fn numeric_rank(rows: &[Vec<f64>]) -> usize {
     if rows.is_empty() || rows[0].is_empty() {
         return 0;
+    }
+    if rows.iter().flatten().any(|v| !v.is_finite()) {
+        return usize::MAX;
     }
     let m = DMatrix::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j]);
     let sv = m.singular_values();

@@ -21,5 +21,5 @@ pub use analysis::{
 pub use diagnostic::{Diagnostic, Diagnostics};
 pub use lower::{compile_source, constant_value, lower};
 pub use model::{Form, Model, Output, Parameter};
-pub use report::text_report;
 pub use parser::{parse_expression, parse_models, parse_source};
+pub use report::text_report;

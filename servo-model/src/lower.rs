@@ -178,6 +178,9 @@ enum Entity {
     },
     Output,
     Let(usize),
+    /// Declared, but its declaration had an error (already reported): uses fail silently,
+    /// so one mistake does not cascade into "unknown name" errors.
+    Poisoned,
 }
 
 /// The classes of variables, for "may depend on" checks.
@@ -227,6 +230,12 @@ struct Lowerer<'a> {
     lets: Vec<LetSlot<'a>>,
     /// First use of each symbol in the expression being lowered, for pointed errors.
     uses: BTreeMap<Symbol, Span>,
+    /// Where each variable symbol was declared.
+    declared_at: HashMap<Symbol, Span>,
+    /// A coordinate declaration failed: the equations of motion are not checked.
+    poisoned_coordinates: bool,
+    /// `let`s being lowered, innermost last, for naming cycles.
+    let_stack: Vec<usize>,
     // Results.
     form: Form,
     outputs: Vec<Output>,
@@ -271,6 +280,9 @@ impl<'a> Lowerer<'a> {
             inputs: Vec::new(),
             lets: Vec::new(),
             uses: BTreeMap::new(),
+            declared_at: HashMap::new(),
+            poisoned_coordinates: false,
+            let_stack: Vec::new(),
             form: Form::FirstOrder,
             outputs: Vec::new(),
             mass_matrix: None,
@@ -420,16 +432,21 @@ impl<'a> Lowerer<'a> {
                 }
                 None => self.int_expr(&b.value, &HashMap::new()),
             };
-            if let Some(v) = value {
-                if !(0..=MAX_SIZE).contains(&v) {
+            match value {
+                Some(v) if (0..=MAX_SIZE).contains(&v) => {
+                    if self.declare(&name, Entity::Const(v), b.name.span()) {
+                        self.consts.push((name, v));
+                    }
+                }
+                Some(v) => {
                     self.error(
                         b.value.span,
                         format!("`const {name}` is {v}: sizes must lie in 0..={MAX_SIZE}"),
                     );
-                    continue;
+                    self.declare(&name, Entity::Poisoned, b.name.span());
                 }
-                if self.declare(&name, Entity::Const(v), b.name.span()) {
-                    self.consts.push((name, v));
+                None => {
+                    self.declare(&name, Entity::Poisoned, b.name.span());
                 }
             }
         }
@@ -481,10 +498,12 @@ impl<'a> Lowerer<'a> {
                 None => (vec![self.cas.symbol(&name)], false),
                 Some(size) => {
                     let Some(n) = self.int_expr(size, &HashMap::new()) else {
+                        self.poison(&name, d.name.span(), class);
                         continue;
                     };
                     if !(1..=MAX_SIZE).contains(&n) {
                         self.error(size.span, format!("`{name}[{n}]`: an indexed declaration needs a size in 1..={MAX_SIZE}"));
+                        self.poison(&name, d.name.span(), class);
                         continue;
                     }
                     (
@@ -507,6 +526,7 @@ impl<'a> Lowerer<'a> {
             }
             for s in symbols {
                 self.class_of.insert(s, class);
+                self.declared_at.insert(s, d.name.span());
                 match class {
                     Class::Coordinate => {
                         let v = self
@@ -525,6 +545,13 @@ impl<'a> Lowerer<'a> {
         }
     }
 
+    /// A variable whose declaration failed: known, silent on use.
+    fn poison(&mut self, name: &str, span: Span, class: Class) {
+        if self.declare(name, Entity::Poisoned, span) && class == Class::Coordinate {
+            self.poisoned_coordinates = true;
+        }
+    }
+
     // ---- integer expressions (sizes, indices, ranges) --------------------------------------
 
     fn int_expr(&mut self, e: &Expr, env: &HashMap<String, i64>) -> Option<i64> {
@@ -540,7 +567,8 @@ impl<'a> Lowerer<'a> {
                         }
                     }
                 } else {
-                    self.error(e.span, format!("expected an integer, found `{r}`"));
+                    let written = e.span.source_text().unwrap_or_else(|| r.to_string());
+                    self.error(e.span, format!("expected an integer, found `{written}`"));
                     None
                 }
             }
@@ -551,6 +579,7 @@ impl<'a> Lowerer<'a> {
                 }
                 match self.names.get(&name) {
                     Some((Entity::Const(v), _)) => Some(*v),
+                    Some((Entity::Poisoned, _)) => None,
                     Some(_) => {
                         self.error(n.span(), format!("`{name}` is not an integer constant: sizes and indices use `const`s, numbers and summation variables"));
                         None
@@ -569,7 +598,14 @@ impl<'a> Lowerer<'a> {
                     }
                 }
             }
-            ExprKind::Neg(x) => self.int_expr(x, env).map(|v| -v),
+            ExprKind::Neg(x) => {
+                let v = self.int_expr(x, env)?;
+                let r = v.checked_neg();
+                if r.is_none() {
+                    self.error(e.span, "integer overflow in an integer expression");
+                }
+                r
+            }
             ExprKind::Binary { op, lhs, rhs } => {
                 let a = self.int_expr(lhs, env);
                 let b = self.int_expr(rhs, env);
@@ -583,11 +619,14 @@ impl<'a> Lowerer<'a> {
                             self.error(rhs.span, "division by zero in an integer expression");
                             return None;
                         }
-                        if a % b != 0 {
-                            self.error(e.span, format!("{a}/{b} is not an integer"));
-                            return None;
+                        match a.checked_rem(b) {
+                            Some(0) => a.checked_div(b),
+                            Some(_) => {
+                                self.error(e.span, format!("{a}/{b} is not an integer"));
+                                return None;
+                            }
+                            None => None,
                         }
-                        Some(a / b)
                     }
                     BinOp::Pow => u32::try_from(b).ok().and_then(|b| a.checked_pow(b)),
                 };
@@ -672,7 +711,7 @@ impl<'a> Lowerer<'a> {
                 let a = self.int_expr(lo, env);
                 let b = self.int_expr(hi, env);
                 let (a, b) = (a?, b?);
-                if b - a >= MAX_SIZE {
+                if i128::from(b) - i128::from(a) >= i128::from(MAX_SIZE) {
                     self.error(
                         e.span,
                         format!("`sum` over {a}..={b} has more than {MAX_SIZE} terms"),
@@ -743,6 +782,7 @@ impl<'a> Lowerer<'a> {
                 );
                 None
             }
+            Entity::Poisoned => None,
             Entity::Output => {
                 self.error(n.span(), format!("`{name}` is an output: outputs cannot be used in expressions (use a `let` for a shared subexpression)"));
                 None
@@ -764,6 +804,29 @@ impl<'a> Lowerer<'a> {
             LetState::Failed => None,
             LetState::Lowering => {
                 let b = self.lets[i].binding;
+                let start = self.let_stack.iter().position(|k| *k == i).unwrap_or(0);
+                let mut names: Vec<String> = self.let_stack[start..]
+                    .iter()
+                    .map(|k| self.lets[*k].binding.name.to_string())
+                    .collect();
+                names.push(b.name.to_string());
+                if names.len() > 2 {
+                    let via: Vec<String> = names[1..names.len() - 1]
+                        .iter()
+                        .map(|n| format!("`{n}`"))
+                        .collect();
+                    let msg = format!(
+                        "`let {}` refers to itself through {} (a cycle of `let`s: {})",
+                        b.name,
+                        via.join(", "),
+                        names.join(" → ")
+                    );
+                    self.error(b.name.span(), msg);
+                    for k in self.let_stack[start..].iter().copied() {
+                        self.lets[k].state = LetState::Failed;
+                    }
+                    return None;
+                }
                 self.error(
                     b.name.span(),
                     format!("`let {}` refers to itself (a cycle of `let`s)", b.name),
@@ -773,10 +836,12 @@ impl<'a> Lowerer<'a> {
             }
             LetState::Pending => {
                 self.lets[i].state = LetState::Lowering;
+                self.let_stack.push(i);
                 let b = self.lets[i].binding;
                 let saved = std::mem::take(&mut self.uses);
                 let v = self.expr(&b.value, &HashMap::new());
                 self.uses = saved;
+                self.let_stack.pop();
                 // A cycle may have marked it failed meanwhile.
                 if matches!(self.lets[i].state, LetState::Failed) {
                     return None;
@@ -821,6 +886,7 @@ impl<'a> Lowerer<'a> {
                 }
                 Some(symbols[i as usize - 1])
             }
+            Some((Entity::Poisoned, _)) => None,
             Some(_) => {
                 self.error(
                     name.span(),
@@ -861,6 +927,7 @@ impl<'a> Lowerer<'a> {
                     self.error(n.span(), format!("`{n}` is indexed: write `{n}[i]`"));
                     return None;
                 }
+                Some((Entity::Poisoned, _)) => return None,
                 _ => {
                     if !self.names.contains_key(&n.to_string()) && !env.contains_key(&n.to_string())
                     {
@@ -974,6 +1041,9 @@ impl<'a> Lowerer<'a> {
             return;
         }
         let n = self.coordinates.len();
+        if self.poisoned_coordinates {
+            return;
+        }
         if n == 0 {
             if let Some(s) = explicit.first().or(energy.first()) {
                 self.error(
@@ -1216,7 +1286,9 @@ impl<'a> Lowerer<'a> {
                     generalized_ok = false;
                     continue;
                 }
-                if !self.affine_in_inputs(rhs, eq.rhs.span, "a generalized force") {
+                if !self.affine_in_inputs(rhs, eq.rhs.span, "a generalized force")
+                    || !self.input_coefficients_on_coordinates(rhs, eq.rhs.span)
+                {
                     generalized_ok = false;
                     continue;
                 }
@@ -1304,6 +1376,28 @@ impl<'a> Lowerer<'a> {
         true
     }
 
+    /// In a generalized force, each input's coefficient is an entry of B(y): it may depend
+    /// on the coordinates (and parameters) only.
+    fn input_coefficients_on_coordinates(&mut self, e: ExprId, span: Span) -> bool {
+        for u in self.inputs.clone() {
+            let du = self.cas.diff(e, u);
+            for s in self.cas.free_symbols(du) {
+                let class = self.class_of.get(&s).copied();
+                if matches!(
+                    class,
+                    Some(Class::Velocity | Class::State | Class::Time | Class::Input)
+                ) {
+                    let at = self.uses.get(&s).copied().unwrap_or(span);
+                    let input = self.cas.symbol_name(u).to_owned();
+                    let by = self.cas.symbol_name(s).to_owned();
+                    self.error(at, format!("the input `{input}` is multiplied by `{by}`, {}: in a generalized force an input's coefficient is an entry of B(y) and may depend on the coordinates only", class.map_or("a variable", Class::describe)));
+                    return false;
+                }
+            }
+        }
+        true
+    }
+
     fn lower_constraints(&mut self) {
         let Some(Section {
             kind: SectionKind::Constraints(cs),
@@ -1368,6 +1462,8 @@ impl<'a> Lowerer<'a> {
         };
         let zero = self.cas.zero();
         let mut rhs: Vec<Option<ExprId>> = vec![None; n];
+        // States with an equation, even one whose right side has an error.
+        let mut given = vec![false; n];
         for eq in eqs {
             let state = match &eq.lhs.kind {
                 ExprKind::Call { func, args } if func == "der" && args.len() == 1 => {
@@ -1382,6 +1478,11 @@ impl<'a> Lowerer<'a> {
                     None
                 }
             };
+            if let Some((s, _)) = state
+                && let Some(i) = self.states.iter().position(|w| *w == s)
+            {
+                given[i] = true;
+            }
             let value = self.checked(&eq.rhs, &allowed);
             let (Some((s, span)), Some(value)) = (state, value) else {
                 continue;
@@ -1399,23 +1500,32 @@ impl<'a> Lowerer<'a> {
             }
             rhs[i] = Some(value);
         }
-        let mut missing = Vec::new();
-        for (i, r) in rhs.iter().enumerate() {
-            if r.is_none() {
-                missing.push(self.cas.symbol_name(self.states[i]).to_owned());
+        // One error per declaration with missing equations, at the declaration.
+        let mut missing: BTreeMap<(usize, usize), (Span, Vec<String>)> = BTreeMap::new();
+        for (i, g) in given.iter().enumerate() {
+            if !g {
+                let w = self.states[i];
+                let span = self.declared_at.get(&w).copied().unwrap_or(keyword);
+                let key = (span.start().line, span.start().column);
+                let name = self.cas.symbol_name(w).to_owned();
+                missing
+                    .entry(key)
+                    .or_insert((span, Vec::new()))
+                    .1
+                    .push(name);
             }
         }
-        if !missing.is_empty() {
-            if self.diags.is_empty() {
-                let span = states_section.map_or(keyword, |s| s.keyword);
-                self.error(
-                    span,
-                    format!(
-                        "no `der(w) = ...` in `dynamics` for the state(s) {}",
-                        missing.join(", ")
-                    ),
-                );
-            }
+        let complete = missing.is_empty() && rhs.iter().all(Option::is_some);
+        for (_, (span, names)) in missing {
+            self.error(
+                span,
+                format!(
+                    "no `der(w) = ...` in `dynamics` for the state(s) {}",
+                    names.join(", ")
+                ),
+            );
+        }
+        if !complete {
             return;
         }
         self.dynamics = rhs.into_iter().map(|r| r.unwrap_or(zero)).collect();

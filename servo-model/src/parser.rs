@@ -798,12 +798,19 @@ impl Parser {
     }
 }
 
-/// The keyword closest to `word` by edit distance, if it is close (≤ 2 edits).
+/// The candidate closest to `word` by edit distance, if it is close: one edit for words of
+/// two to five letters, two from six letters, none for a single letter (every one-letter
+/// name is one edit from every other, so a hint there would be arbitrary).
 pub(crate) fn closest<'a>(word: &str, candidates: &[&'a str]) -> Option<&'a str> {
+    let allowed = match word.chars().count() {
+        0 | 1 => 0,
+        2..=5 => 1,
+        _ => 2,
+    };
     candidates
         .iter()
         .map(|k| (edit_distance(word, k), *k))
-        .filter(|(d, _)| *d <= 2)
+        .filter(|(d, _)| *d <= allowed && *d > 0)
         .min()
         .map(|(_, k)| k)
 }

@@ -52,11 +52,7 @@ pub fn text_report(a: &Analysis) -> String {
             format!("[{}]", v.join(", "))
         })
         .collect();
-    let _ = writeln!(
-        out,
-        "  P at equilibrium   [{}]",
-        numeric.join(", ")
-    );
+    let _ = writeln!(out, "  P at equilibrium   [{}]", numeric.join(", "));
     let _ = writeln!(
         out,
         "  rank P             {} of {} → {} realization",
@@ -67,7 +63,10 @@ pub fn text_report(a: &Analysis) -> String {
     let rd = match &a.relative_degree {
         Some(r) => format!(
             "{{{}}}",
-            r.iter().map(usize::to_string).collect::<Vec<_>>().join(", ")
+            r.iter()
+                .map(usize::to_string)
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
         None => "none (the decoupling matrix is singular)".to_owned(),
     };
@@ -91,7 +90,12 @@ pub fn text_report(a: &Analysis) -> String {
                 if z[1] == 0.0 {
                     format!("{:.6}", z[0])
                 } else {
-                    format!("{:.6} {} {:.6}i", z[0], if z[1] < 0.0 { '-' } else { '+' }, z[1].abs())
+                    format!(
+                        "{:.6} {} {:.6}i",
+                        z[0],
+                        if z[1] < 0.0 { '-' } else { '+' },
+                        z[1].abs()
+                    )
                 }
             })
             .collect();
@@ -112,7 +116,12 @@ pub fn text_report(a: &Analysis) -> String {
             .iter()
             .map(|(n, v)| format!("{n} = {}", trim(*v)))
             .collect();
-        let _ = writeln!(out, "  equilibrium        {} (outputs at zero)", eq.join(", "));
+        let _ = writeln!(
+            out,
+            "  equilibrium        {} (outputs at {})",
+            eq.join(", "),
+            trim(a.equilibrium_outputs)
+        );
     }
     let _ = writeln!(out);
     let _ = writeln!(out, "{}", a.verdict());

@@ -6,7 +6,8 @@ use std::collections::HashMap;
 use servo_model::{Realization, analyze, compile_source};
 
 fn analysis(src: &str) -> servo_model::Analysis {
-    let models = compile_source(src, &HashMap::new()).unwrap_or_else(|d| panic!("{}", d.render("test", src)));
+    let models = compile_source(src, &HashMap::new())
+        .unwrap_or_else(|d| panic!("{}", d.render("test", src)));
     analyze(&models[0], &HashMap::new()).expect("analysis")
 }
 
@@ -60,4 +61,60 @@ model Singular {
     assert_eq!(a.dae_index, 3);
     assert_eq!(a.internal_dynamics_dim, 0);
     assert!(a.verdict().contains("DAE index 3"), "{}", a.verdict());
+}
+
+/// The planar overhead crane with the load position as outputs, in redundant coordinates
+/// (models/crane.servo) and in minimal coordinates (trolley xc, rope length l, angle th).
+/// By hand: the rope force acts on the load along the rope only, so P has rank 1 (mixed
+/// realization) and the decoupling matrix is singular (no vector relative degree). The load
+/// position is a flat output (Blajer & Kołodziejczyk): the inverse is algebraic and needs
+/// z⁽⁴⁾, so the index is 5 — the value a rank test at inconsistent random points
+/// underestimates as 4. Both coordinate choices must agree.
+#[test]
+fn crane_is_mixed_flat_and_of_index_5_in_both_coordinates() {
+    let redundant = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../models/crane.servo"
+    ))
+    .expect("models/crane.servo");
+    let minimal = r#"
+model CraneMinimal {
+    parameters { mc = 10, J = 1, mL = 2, g = 9.81 }
+    coordinates { xc, l, th }
+    inputs { F1, F2 }
+    let xL = xc + l*sin(th);
+    let yL = -l*cos(th);
+    kinetic_energy = mc/2*der(xc)^2 + J/2*der(l)^2
+        + mL/2*((der(xc) + der(l)*sin(th) + l*cos(th)*der(th))^2 + (-der(l)*cos(th) + l*sin(th)*der(th))^2);
+    potential_energy = mL*g*yL;
+    generalized_forces { xc = F1, l = F2 }
+    outputs { zx = xL, zy = yL }
+}
+"#;
+    for (what, src) in [("redundant", redundant.as_str()), ("minimal", minimal)] {
+        let a = analysis(src);
+        assert_eq!(a.p_rank, 1, "{what}");
+        assert_eq!(a.realization, Realization::Mixed, "{what}");
+        assert_eq!(a.relative_degree, None, "{what}");
+        assert_eq!(a.dae_index, 5, "{what}");
+        assert_eq!(a.internal_dynamics_dim, 0, "{what}");
+        // The load hangs below the trolley: rope force mL g, winch force mL g (sign by
+        // orientation), no trolley force.
+        let value = |name: &str| {
+            a.equilibrium
+                .iter()
+                .find(|(n, _)| n == name)
+                .map(|(_, v)| *v)
+        };
+        assert!(
+            value("F1").is_some_and(|f| f.abs() < 1e-9),
+            "{what}: {:?}",
+            a.equilibrium
+        );
+        assert!(
+            value("F2").is_some_and(|f| (f.abs() - 2.0 * 9.81).abs() < 1e-9),
+            "{what}: {:?}",
+            a.equilibrium
+        );
+    }
 }
