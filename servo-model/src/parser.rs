@@ -553,25 +553,30 @@ impl Parser {
 
     // ---- expressions -----------------------------------------------------------------------
 
-    fn expr(&mut self, c: &mut Cursor, depth: usize) -> Option<Expr> {
+    /// Reject nesting deeper than [`MAX_DEPTH`] (the parser recurses).
+    fn depth_ok(&mut self, c: &Cursor, depth: usize) -> bool {
         if depth > MAX_DEPTH {
             self.error(
                 c.span(),
                 format!("expression nested deeper than {MAX_DEPTH} levels"),
             );
-            return None;
+            return false;
         }
-        let mut lhs = self.term(c, depth)?;
-        loop {
-            let op = if c.is_punct('+') {
-                BinOp::Add
-            } else if c.is_punct('-') {
-                BinOp::Sub
-            } else {
-                return Some(lhs);
-            };
+        true
+    }
+
+    /// `next (op next)*`, left-associative, for one precedence level.
+    fn binary_chain(
+        &mut self,
+        c: &mut Cursor,
+        depth: usize,
+        ops: &[(char, BinOp)],
+        next: fn(&mut Self, &mut Cursor, usize) -> Option<Expr>,
+    ) -> Option<Expr> {
+        let mut lhs = next(self, c, depth)?;
+        while let Some(&(_, op)) = ops.iter().find(|(ch, _)| c.is_punct(*ch)) {
             c.bump();
-            let rhs = self.term(c, depth)?;
+            let rhs = next(self, c, depth)?;
             lhs = Expr {
                 span: lhs.span,
                 kind: ExprKind::Binary {
@@ -581,37 +586,32 @@ impl Parser {
                 },
             };
         }
+        Some(lhs)
+    }
+
+    fn expr(&mut self, c: &mut Cursor, depth: usize) -> Option<Expr> {
+        if !self.depth_ok(c, depth) {
+            return None;
+        }
+        self.binary_chain(
+            c,
+            depth,
+            &[('+', BinOp::Add), ('-', BinOp::Sub)],
+            Self::term,
+        )
     }
 
     fn term(&mut self, c: &mut Cursor, depth: usize) -> Option<Expr> {
-        let mut lhs = self.unary(c, depth)?;
-        loop {
-            let op = if c.is_punct('*') {
-                BinOp::Mul
-            } else if c.is_punct('/') {
-                BinOp::Div
-            } else {
-                return Some(lhs);
-            };
-            c.bump();
-            let rhs = self.unary(c, depth)?;
-            lhs = Expr {
-                span: lhs.span,
-                kind: ExprKind::Binary {
-                    op,
-                    lhs: Box::new(lhs),
-                    rhs: Box::new(rhs),
-                },
-            };
-        }
+        self.binary_chain(
+            c,
+            depth,
+            &[('*', BinOp::Mul), ('/', BinOp::Div)],
+            Self::unary,
+        )
     }
 
     fn unary(&mut self, c: &mut Cursor, depth: usize) -> Option<Expr> {
-        if depth > MAX_DEPTH {
-            self.error(
-                c.span(),
-                format!("expression nested deeper than {MAX_DEPTH} levels"),
-            );
+        if !self.depth_ok(c, depth) {
             return None;
         }
         let span = c.span();
@@ -646,11 +646,7 @@ impl Parser {
     }
 
     fn exponent(&mut self, c: &mut Cursor, depth: usize) -> Option<Expr> {
-        if depth > MAX_DEPTH {
-            self.error(
-                c.span(),
-                format!("expression nested deeper than {MAX_DEPTH} levels"),
-            );
+        if !self.depth_ok(c, depth) {
             return None;
         }
         let span = c.span();
