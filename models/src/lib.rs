@@ -1,4 +1,16 @@
-//! models: the seed paper's models (and more) as `.servo` files, compiled through the
+//! models: the seed paper's models (and more) as `.servo` files, read by the CLI
+//! (`servo analyze models/<name>.servo`) and, from issue 4, compiled through the
 //! `servo_model!` macro on top of `servo-runtime`.
 //!
-//! Not implemented yet: see issue 3. This crate currently contains no models.
+//! | file | model | seed |
+//! |---|---|---|
+//! | `mass_on_car.servo` | mass-on-car, minimal coordinates, explicit form | Sect. 4.1, Eqs. 4.1–4.5 |
+//! | `mass_on_car_redundant.servo` | mass-on-car, redundant coordinates with the inclined-plane constraint | Eqs. 4.8–4.17 |
+//! | `mass_on_car_extended.servo` | extended mass-on-car | Sect. 4.2, Eqs. 4.21–4.25 |
+//! | `chain.servo` | f-mass chain, `const f` | Sect. 4.3, Eqs. 4.54–4.61 |
+//! | `chain_collocated.servo` | the damped chain with the output at the driven mass | beyond the seed |
+//! | `actuator_force.servo`, `actuator_velocity{0,1,2}.servo` | single mass with force or velocity-controlled actuators | Sect. 4.4 |
+//! | `crane.servo` | planar overhead crane, redundant coordinates | the seed's reference example (Sect. 3.2) |
+//!
+//! The crate has no Rust items yet: the macro that turns these files into types arrives with
+//! issue 4.
