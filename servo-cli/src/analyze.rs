@@ -155,6 +155,7 @@ fn to_json(a: &Analysis) -> Value {
         "output_functions": a.output_functions,
         "parameters": params,
         "transfer_function": a.transfer_function,
+        "transfer_function_symbolic": a.transfer_function_symbolic,
         "equilibrium": equilibrium,
         "verdict": a.verdict(),
     })

@@ -214,6 +214,8 @@ pub struct Analysis {
     pub minimum_phase: Option<bool>,
     /// SISO only: G(s) at the parameter values, printed.
     pub transfer_function: Option<String>,
+    /// SISO linear models only: G(s) with every parameter symbolic (Eq. 3.13), printed.
+    pub transfer_function_symbolic: Option<String>,
     /// The equilibrium with the outputs at zero: (name, value) for coordinates, states,
     /// multipliers and inputs.
     pub equilibrium: Vec<(String, f64)>,
@@ -981,6 +983,8 @@ pub fn transfer_function(
     Ok((m, tf))
 }
 
+use self::transfer_function as transfer_function_of;
+
 /// Roots of `Σ c_k s^k` by the eigenvalues of the companion matrix, sorted.
 fn polynomial_roots(coeffs: &[f64]) -> Vec<[f64; 2]> {
     let mut c = coeffs.to_vec();
@@ -1148,6 +1152,14 @@ pub fn analyze(
         )
     };
     let transfer_function = (outputs == 1).then(|| tf.display(&mut m.cas));
+    let transfer_function_symbolic = if outputs == 1 {
+        match transfer_function_of(model, &HashMap::new()) {
+            Ok((mut sm, stf)) => Some(stf.display(&mut sm.cas)),
+            Err(_) => None,
+        }
+    } else {
+        None
+    };
     let mut equilibrium_named = Vec::new();
     for (s, v) in eq.symbols.iter().zip(&eq.values) {
         equilibrium_named.push((m.cas.symbol_name(*s).to_owned(), *v));
@@ -1175,6 +1187,7 @@ pub fn analyze(
         zero_dynamics_eigenvalues: zeros,
         minimum_phase,
         transfer_function,
+        transfer_function_symbolic,
         equilibrium: equilibrium_named,
         equilibrium_outputs,
         warnings,

@@ -110,6 +110,9 @@ pub fn text_report(a: &Analysis) -> String {
     if let Some(g) = &a.transfer_function {
         let _ = writeln!(out, "  G(s)               {g}");
     }
+    if let Some(g) = &a.transfer_function_symbolic {
+        let _ = writeln!(out, "  G(s), symbolic     {g}");
+    }
     if !a.equilibrium.is_empty() {
         let eq: Vec<String> = a
             .equilibrium
