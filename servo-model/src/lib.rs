@@ -10,6 +10,7 @@
 pub mod analysis;
 pub mod ast;
 pub mod diagnostic;
+pub mod formulation;
 pub mod lower;
 pub mod model;
 pub mod parser;
@@ -18,6 +19,7 @@ pub mod report;
 pub use analysis::{
     Analysis, AnalysisError, Realization, analyze, coupling_matrix, transfer_function,
 };
+pub use formulation::{Formulation, FormulationError, Kind, available, formulate};
 pub use diagnostic::{Diagnostic, Diagnostics};
 pub use lower::{compile_source, constant_value, lower};
 pub use model::{Form, Model, Output, Parameter};

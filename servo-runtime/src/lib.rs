@@ -1,10 +1,13 @@
 //! servo-runtime: the real-time side of servo.
 //!
-//! It will be a `#![no_std]`-capable, allocation-free set of integrators over generated code or
-//! a run-time tape: Newton's method, implicit Euler, linear implicit Euler, higher-order
-//! fixed-step methods (BDF, Radau IIA), consistent initialization, forward simulation,
-//! trajectories (`smoothstep` with exact derivatives) and per-step diagnostics.
-//!
-//! Not implemented yet: see issue 5. This crate currently contains no code; it is only set up to
-//! build without `std` from the start (`cargo build -p servo-runtime --no-default-features`).
+//! Today it defines the contract every compiled model implements, [`Dae`] (generated code
+//! through `servo_model!`, and the run-time tape of the CLI), and re-exports the math the
+//! generated code calls ([`math`]), so that generated code names only `servo_runtime::…`
+//! paths. The integrators (Newton, implicit Euler, BDF, Radau IIA), consistent
+//! initialization, trajectories and diagnostics arrive with issue 5.
 #![cfg_attr(not(feature = "std"), no_std)]
+
+pub mod dae;
+pub mod math;
+
+pub use dae::{Dae, FormulationKind, Sparsity};

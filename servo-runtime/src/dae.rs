@@ -1,0 +1,94 @@
+//! The contract between a compiled model and the integrators: a fully implicit DAE
+//! `F(t, w, ẇ, k) = 0` with its Jacobians.
+//!
+//! Generated code (static sizes) and the run-time tape (run-time sizes) both implement
+//! [`Dae`]; the integrators are written once against it. Arguments and results are slices,
+//! so neither side allocates: generated code works on fixed-size arrays internally and the
+//! caller owns every buffer.
+
+/// What a formulation is, for diagnostics and reports.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FormulationKind {
+    /// Seed Eqs. 3.1–3.4: equations of motion plus servo-constraints (multipliers included).
+    Original,
+    /// Seed Eqs. 3.16–3.19: projection onto the constrained and unconstrained subspaces.
+    Projected,
+    /// Seed Sect. 3.2.3: the servo-constraints substituted into the equations of motion.
+    Substituted,
+    /// The model itself with the inputs given (`known` = u), for forward simulation.
+    Forward,
+}
+
+impl FormulationKind {
+    /// The name used by the CLI (`--formulation original`).
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            FormulationKind::Original => "original",
+            FormulationKind::Projected => "projected",
+            FormulationKind::Substituted => "substituted",
+            FormulationKind::Forward => "forward",
+        }
+    }
+}
+
+/// Which entries of a Jacobian can be non-zero, as (row, column) pairs in row-major order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Sparsity<'a> {
+    /// Structurally non-zero entries of ∂F/∂w.
+    pub dw: &'a [(u16, u16)],
+    /// Structurally non-zero entries of ∂F/∂ẇ.
+    pub dwdot: &'a [(u16, u16)],
+}
+
+/// A fully implicit DAE `F(t, w, ẇ, k) = 0` of dimension N (N equations in N unknowns).
+///
+/// `k` holds the *known* signals: for an inverse formulation the reference trajectory and
+/// the derivatives it needs, output by output (`z₁, ż₁, …, z₁^(d₁), z₂, …`, with `dᵢ` from
+/// [`Dae::reference_orders`]); for the forward model the inputs u.
+///
+/// Implementations are pure functions of their arguments and the model's parameters; they
+/// never panic on finite or non-finite input (non-finite values propagate, and the
+/// integrator checks for them). Slices must have the documented lengths; implementations
+/// may panic on a length mismatch, which is a programming error, not a run-time condition.
+pub trait Dae {
+    /// N, the number of unknowns and equations.
+    fn dimension(&self) -> usize;
+
+    /// Length of `k`.
+    fn known_len(&self) -> usize;
+
+    /// The formulation.
+    fn kind(&self) -> FormulationKind;
+
+    /// Per unknown: whether its derivative appears in F (differential) or not (algebraic).
+    fn differential(&self) -> &[bool];
+
+    /// Names of the unknowns, in order (`x1`, `der(x1)`, `lambda1`, `F`, …).
+    fn unknown_names(&self) -> &[&str];
+
+    /// Per output: the highest derivative of the reference that `k` carries (inverse
+    /// formulations; empty for the forward model).
+    fn reference_orders(&self) -> &[usize];
+
+    /// Whether ∂F/∂w and ∂F/∂ẇ do not depend on t, w, ẇ or k (linear models): the Newton
+    /// matrix can then be factored once per step size.
+    fn jacobian_is_constant(&self) -> bool;
+
+    /// The structurally non-zero entries of the Jacobians.
+    fn sparsity(&self) -> Sparsity<'_>;
+
+    /// `f ← F(t, w, ẇ, k)`; `f.len() == N`.
+    fn residual(&mut self, t: f64, w: &[f64], wdot: &[f64], k: &[f64], f: &mut [f64]);
+
+    /// `dw ← ∂F/∂w`, `dwdot ← ∂F/∂ẇ`, dense row-major N×N (entries outside the sparsity
+    /// pattern are written as zero).
+    fn jacobians(
+        &mut self,
+        t: f64,
+        w: &[f64],
+        wdot: &[f64],
+        k: &[f64],
+        dw: &mut [f64],
+        dwdot: &mut [f64],
+    );
+}
