@@ -12,5 +12,21 @@
 //! | `actuator_force.servo`, `actuator_velocity{0,1,2}.servo` | single mass with force or velocity-controlled actuators | Sect. 4.4 |
 //! | `crane.servo` | planar overhead crane, redundant coordinates | the seed's reference example (Sect. 3.2) |
 //!
-//! The crate has no Rust items yet: the macro that turns these files into types arrives with
-//! issue 4.
+//! Each file is compiled here by `servo_model!(file = "...")` into its parameter struct
+//! (e.g. [`MassOnCar`]) and one type per formulation ([`MassOnCarOriginal`], …) implementing
+//! [`servo_runtime::Dae`]; the analysis at the default parameters is in each type's
+//! documentation and in its `ANALYSIS` constant.
+#![no_std]
+
+use servo_derive::servo_model;
+
+servo_model!(file = "mass_on_car.servo");
+servo_model!(file = "mass_on_car_redundant.servo");
+servo_model!(file = "mass_on_car_extended.servo");
+servo_model!(file = "chain.servo");
+servo_model!(file = "chain_collocated.servo");
+servo_model!(file = "actuator_force.servo");
+servo_model!(file = "actuator_velocity0.servo");
+servo_model!(file = "actuator_velocity1.servo");
+servo_model!(file = "actuator_velocity2.servo");
+servo_model!(file = "crane.servo");

@@ -61,17 +61,7 @@ pub fn load(
     let shown = file.display().to_string();
     let src =
         std::fs::read_to_string(file).map_err(|e| format!("error: cannot read {shown}: {e}"))?;
-    let mut sizes = HashMap::new();
-    for c in consts {
-        let (k, v) = c.split_once('=').ok_or_else(|| {
-            format!("error: `--const {c}`: expected NAME=INTEGER, e.g. `--const f=4`")
-        })?;
-        let v: i64 = v
-            .trim()
-            .parse()
-            .map_err(|_| format!("error: `--const {c}`: `{v}` is not an integer"))?;
-        sizes.insert(k.trim().to_owned(), v);
-    }
+    let sizes = parse_consts(consts)?;
     let models = servo_model::compile_source(&src, &sizes).map_err(|d| d.render(&shown, &src))?;
     let mut model = match name {
         Some(n) => models
@@ -115,6 +105,22 @@ pub fn load(
         overrides.insert(symbol, value);
     }
     Ok((model, overrides))
+}
+
+/// `--const NAME=INTEGER` options.
+pub fn parse_consts(consts: &[String]) -> Result<HashMap<String, i64>, String> {
+    let mut sizes = HashMap::new();
+    for c in consts {
+        let (k, v) = c.split_once('=').ok_or_else(|| {
+            format!("error: `--const {c}`: expected NAME=INTEGER, e.g. `--const f=4`")
+        })?;
+        let v: i64 = v
+            .trim()
+            .parse()
+            .map_err(|_| format!("error: `--const {c}`: `{v}` is not an integer"))?;
+        sizes.insert(k.trim().to_owned(), v);
+    }
+    Ok(sizes)
 }
 
 /// DESIGN.md's keys first, in its order, then the extras.

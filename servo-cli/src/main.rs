@@ -1,9 +1,10 @@
 //! servo-cli: the `servo` command-line tool (DESIGN.md, "The CLI `servo`").
 //!
-//! `servo analyze` is implemented; `solve`, `simulate`, `codegen` and `paper` arrive with the
-//! issues that build the formulations, the runtime and the paper reproduction.
+//! `servo analyze` and `servo codegen` are implemented; `solve`, `simulate` and `paper` arrive
+//! with the issues that build the runtime and the paper reproduction.
 
 mod analyze;
+mod codegen;
 
 use std::process::ExitCode;
 
@@ -15,7 +16,7 @@ use clap::{Parser, Subcommand};
     name = "servo",
     version,
     about,
-    after_help = "solve, simulate, codegen and paper are not available yet."
+    after_help = "solve, simulate and paper are not available yet."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -26,12 +27,35 @@ struct Cli {
 enum Command {
     /// Analyse a model: P, realization, relative degree, DAE index, internal and zero dynamics.
     Analyze(analyze::Args),
+    /// Print the Rust code `servo_model!` generates for a model (formatted).
+    Codegen(codegen::Args),
+}
+
+/// Write `text` to `path` through a temporary file in the same directory and a rename, so a
+/// failure never leaves a partial file behind.
+pub fn write_atomically(path: &std::path::Path, text: &str) -> Result<(), String> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(std::path::Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
+    std::fs::write(&tmp, text)
+        .map_err(|e| format!("error: cannot write {}: {e}", path.display()))?;
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        format!("error: cannot write {}: {e}", path.display())
+    })
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Analyze(args) => analyze::run(&args),
+        Command::Codegen(args) => codegen::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

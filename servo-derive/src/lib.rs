@@ -1,8 +1,23 @@
-//! servo-derive: the thin proc-macro crate that will provide `servo_model!`.
+//! servo-derive: the `servo_model!` macro. Thin by design (STYLE.md, after serde_derive):
+//! everything happens in [`servo_model::expand::expand`], an ordinary, testable function.
 //!
-//! The macro will parse a model written in the servo DSL (inline, or from a `.servo` file with
-//! `servo_model!(file = "...")`), hand it to `servo-model` for checking, analysis and
-//! formulation, and emit the specialized, allocation-free residual and Jacobian code that runs
-//! on `servo-runtime`. All logic will live in `servo-model`; this crate stays a few lines.
+//! ```ignore
+//! servo_model::servo_model! {
+//!     model MassOnCar { ... }            // the DSL of DESIGN.md
+//! }
+//! servo_model!(file = "models/mass_on_car.servo");   // relative to CARGO_MANIFEST_DIR
+//! ```
 //!
-//! Not implemented yet: see issue 4. This crate currently exports no macro.
+//! For `model Name`, it emits the parameter struct `Name` (with `Default`), its name and
+//! size constants, `Name::ANALYSIS` (also in the type's rustdoc), `Name::SOURCE`, and one
+//! type per available formulation (`NameOriginal`, `NameProjected`, `NameSubstituted`,
+//! `NameForward`) implementing `servo_runtime::Dae`. Generated code names only
+//! `servo_runtime::…` paths.
+
+use proc_macro::TokenStream;
+
+/// Compile a servo model (inline, or `file = "path.servo"`) into Rust items.
+#[proc_macro]
+pub fn servo_model(input: TokenStream) -> TokenStream {
+    servo_model::expand::expand(input.into()).into()
+}

@@ -10,6 +10,8 @@
 pub mod analysis;
 pub mod ast;
 pub mod diagnostic;
+pub mod emit;
+pub mod expand;
 pub mod formulation;
 pub mod lower;
 pub mod model;
@@ -20,6 +22,7 @@ pub use analysis::{
     Analysis, AnalysisError, Realization, analyze, coupling_matrix, transfer_function,
 };
 pub use formulation::{Formulation, FormulationError, Kind, available, formulate};
+pub use emit::{EmitError, codegen_source, emit_model};
 pub use diagnostic::{Diagnostic, Diagnostics};
 pub use lower::{compile_source, constant_value, lower};
 pub use model::{Form, Model, Output, Parameter};

@@ -7,7 +7,9 @@
 //! initialization, trajectories and diagnostics arrive with issue 5.
 #![cfg_attr(not(feature = "std"), no_std)]
 
+pub mod analysis;
 pub mod dae;
 pub mod math;
 
+pub use analysis::{ModelAnalysis, Realization};
 pub use dae::{Dae, FormulationKind, Sparsity};

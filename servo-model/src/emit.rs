@@ -1,0 +1,489 @@
+//! Rust emission: a model's formulations as straight-line, allocation-free code on
+//! `servo_runtime` (the `servo_model!` macro and `servo codegen`).
+//!
+//! Each formulation becomes a type holding the parameter struct and implementing
+//! `servo_runtime::Dae`. Its bodies are servo-cas [`Program`]s rendered one instruction per
+//! `let`: operands are inputs, constants or earlier temporaries, so no expression nests
+//! deeper than one operator or wider than [`Program::MAX_WIDTH`] operands, whatever the
+//! model's size (rustc overflows its stack on deep or wide expressions otherwise).
+
+use proc_macro2::{Ident, Literal, Span, TokenStream};
+use quote::{format_ident, quote};
+use servo_cas::{ExprId, Func, Op, Operand, Program, Symbol};
+
+use crate::analysis::{Analysis, Realization, analyze};
+use crate::formulation::{Formulation, Kind, available};
+use crate::model::Model;
+
+/// Why code could not be emitted.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EmitError(pub String);
+
+impl std::fmt::Display for EmitError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for EmitError {}
+
+/// The items for one model: parameter struct, constants, analysis, and one type per
+/// available formulation. `source` is the model's text (kept as a constant).
+pub fn emit_model(model: &Model, source: &str) -> Result<TokenStream, EmitError> {
+    let mut model = model.clone();
+    let analysis = analyze(&model, &Default::default())
+        .map_err(|e| EmitError(format!("model `{}`: {e}", model.name)))?;
+    let (forms, _) = available(&mut model);
+    let name = format_ident!("{}", model.name);
+    let params: Vec<Ident> = model
+        .parameters
+        .iter()
+        .map(|p| format_ident!("{}", p.name))
+        .collect();
+    let defaults: Vec<Literal> = model
+        .parameters
+        .iter()
+        .map(|p| {
+            let v = model.cas.eval_constant(p.default).unwrap_or(f64::NAN);
+            Literal::f64_suffixed(v)
+        })
+        .collect();
+    let param_docs: Vec<String> = model
+        .parameters
+        .iter()
+        .map(|p| format!("`{}`, default `{}`.", p.name, model.cas.print(p.default)))
+        .collect();
+    let coordinates = model.names(&model.coordinates);
+    let states = model.names(&model.states);
+    let inputs = model.names(&model.inputs);
+    let outputs: Vec<String> = model.outputs.iter().map(|o| o.name.clone()).collect();
+    let multipliers = model.constraints.len();
+    let mut doc = model.doc.join("\n");
+    doc.push_str("\n\n# Analysis at the default parameters\n\n```text\n");
+    doc.push_str(&crate::report::text_report(&analysis));
+    doc.push_str("```\n");
+    let analysis_const = analysis_tokens(&analysis);
+    let mut form_items = Vec::new();
+    let mut constructors = Vec::new();
+    for f in &forms {
+        let (ty, ctor) = formulation_type(&mut model, f, &name, &params)?;
+        form_items.push(ty);
+        constructors.push(ctor);
+    }
+    let sizes = model.consts.iter().map(|(n, v)| {
+        let id = format_ident!("{}", n.to_uppercase());
+        let v = *v as usize;
+        quote! { pub const #id: usize = #v; }
+    });
+    Ok(quote! {
+        #[doc = #doc]
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        #[allow(non_snake_case, non_camel_case_types)]
+        pub struct #name {
+            #( #[doc = #param_docs] pub #params: f64, )*
+        }
+
+        impl ::core::default::Default for #name {
+            fn default() -> Self {
+                #name { #( #params: #defaults, )* }
+            }
+        }
+
+        #[allow(non_snake_case, dead_code)]
+        impl #name {
+            /// Coordinate names, in the order of the unknowns.
+            pub const COORDINATES: &'static [&'static str] = &[#(#coordinates),*];
+            /// First-order state names.
+            pub const STATES: &'static [&'static str] = &[#(#states),*];
+            /// Input names.
+            pub const INPUTS: &'static [&'static str] = &[#(#inputs),*];
+            /// Output names.
+            pub const OUTPUTS: &'static [&'static str] = &[#(#outputs),*];
+            /// Number of Lagrange multipliers.
+            pub const MULTIPLIERS: usize = #multipliers;
+            #( #sizes )*
+            /// The analysis at the default parameters (see the type's documentation).
+            pub const ANALYSIS: ::servo_runtime::ModelAnalysis = #analysis_const;
+            /// The model's source text, to redo the analysis at other parameters.
+            pub const SOURCE: &'static str = #source;
+            #( #constructors )*
+        }
+
+        #( #form_items )*
+    })
+}
+
+fn analysis_tokens(a: &Analysis) -> TokenStream {
+    let rows = a.p.iter().map(|r| quote! { &[#(#r),*] });
+    let p_rank = a.p_rank;
+    let realization = match a.realization {
+        Realization::Orthogonal => quote! { ::servo_runtime::Realization::Orthogonal },
+        Realization::Mixed => quote! { ::servo_runtime::Realization::Mixed },
+        Realization::Tangential => quote! { ::servo_runtime::Realization::Tangential },
+    };
+    let rd = match &a.relative_degree {
+        Some(r) => quote! { ::core::option::Option::Some(&[#(#r),*]) },
+        None => quote! { ::core::option::Option::None },
+    };
+    let index = a.dae_index;
+    let internal = a.internal_dynamics_dim;
+    let flat = a.flat;
+    let mp = match a.minimum_phase {
+        Some(b) => quote! { ::core::option::Option::Some(#b) },
+        None => quote! { ::core::option::Option::None },
+    };
+    quote! {
+        ::servo_runtime::ModelAnalysis {
+            p: &[#(#rows),*],
+            p_rank: #p_rank,
+            realization: #realization,
+            relative_degree: #rd,
+            dae_index: #index,
+            internal_dynamics_dim: #internal,
+            flat: #flat,
+            minimum_phase: #mp,
+        }
+    }
+}
+
+/// The type of one formulation, and its constructor on the parameter struct.
+fn formulation_type(
+    model: &mut Model,
+    f: &Formulation,
+    model_name: &Ident,
+    params: &[Ident],
+) -> Result<(TokenStream, TokenStream), EmitError> {
+    let suffix = match f.kind {
+        Kind::Original => "Original",
+        Kind::Projected => "Projected",
+        Kind::Substituted => "Substituted",
+        Kind::Forward => "Forward",
+    };
+    let ty = format_ident!("{}{}", model_name, suffix);
+    let ctor = format_ident!("{}", f.kind.as_str());
+    let kind = format_ident!("{}", suffix);
+    let n = f.dimension();
+    let k = f.known.len();
+    // Program inputs: parameters, t, w, ẇ, k (in this order).
+    let mut inputs: Vec<Symbol> = model.parameters.iter().map(|p| p.symbol).collect();
+    inputs.push(model.time);
+    inputs.extend(&f.unknowns);
+    inputs.extend(&f.derivatives);
+    inputs.extend(&f.known);
+        let sources = input_sources(model, f, params);
+    let residual = Program::compile(&mut model.cas, &inputs, &f.residual)
+        .map_err(|e| EmitError(format!("{} / {}: {e}", model.name, f.kind.as_str())))?;
+    let dw_pattern = Formulation::pattern(&model.cas, &f.dw);
+    let dwdot_pattern = Formulation::pattern(&model.cas, &f.dwdot);
+    let mut jac_exprs: Vec<ExprId> = dw_pattern
+        .iter()
+        .map(|(r, c)| f.dw.get(*r as usize, *c as usize))
+        .collect();
+    jac_exprs.extend(dwdot_pattern.iter().map(|(r, c)| f.dwdot.get(*r as usize, *c as usize)));
+    let jacobian = Program::compile(&mut model.cas, &inputs, &jac_exprs)
+        .map_err(|e| EmitError(format!("{} / {}: {e}", model.name, f.kind.as_str())))?;
+        let residual_body = render(&residual, &sources, |i| {
+        let i = Literal::usize_unsuffixed(i);
+        quote! { f[#i] }
+    });
+    let ndw = dw_pattern.len();
+    let jac_body = render(&jacobian, &sources, |i| {
+        if i < ndw {
+            let (r, c) = dw_pattern[i];
+            let at = Literal::usize_unsuffixed(r as usize * n + c as usize);
+            quote! { dw[#at] }
+        } else {
+            let (r, c) = dwdot_pattern[i - ndw];
+            let at = Literal::usize_unsuffixed(r as usize * n + c as usize);
+            quote! { dwdot[#at] }
+        }
+    });
+    let unknown_names: Vec<String> = f
+        .unknowns
+        .iter()
+        .map(|s| model.cas.symbol_name(*s).to_owned())
+        .collect();
+    let known_names: Vec<String> = f
+        .known
+        .iter()
+        .map(|s| model.cas.symbol_name(*s).to_owned())
+        .collect();
+    let differential = &f.differential;
+    let orders = &f.reference_orders;
+    let constant = f.constant_jacobian;
+    let dw_rows = dw_pattern.iter().map(|(r, c)| quote! { (#r, #c) });
+    let dwdot_rows = dwdot_pattern.iter().map(|(r, c)| quote! { (#r, #c) });
+    let ndwdot = dwdot_pattern.len();
+    let doc = format!(
+        "`{}` in the {} formulation: N = {n} unknowns `[{}]`, known signals `[{}]`. \
+         Implements `servo_runtime::Dae`.",
+        model.name,
+        f.kind.as_str(),
+        unknown_names.join(", "),
+        known_names.join(", ")
+    );
+    let ctor_doc = format!("The {} formulation with these parameters.", f.kind.as_str());
+    let nn = n * n;
+    let item = quote! {
+        #[doc = #doc]
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        #[allow(non_camel_case_types)]
+        pub struct #ty {
+            /// The parameter values.
+            pub params: #model_name,
+        }
+
+        #[allow(non_snake_case, dead_code, clippy::all)]
+        impl #ty {
+            /// N, the number of unknowns.
+            pub const N: usize = #n;
+            /// Length of the known-signal vector.
+            pub const KNOWN: usize = #k;
+            /// Unknown names.
+            pub const UNKNOWNS: [&'static str; #n] = [#(#unknown_names),*];
+            /// Known-signal names.
+            pub const KNOWN_NAMES: [&'static str; #k] = [#(#known_names),*];
+            /// Differential (true) or algebraic unknowns.
+            pub const DIFFERENTIAL: [bool; #n] = [#(#differential),*];
+            /// Per output, the highest reference derivative in the known signals.
+            pub const REFERENCE_ORDERS: &'static [usize] = &[#(#orders),*];
+            /// Structurally non-zero entries of ∂F/∂w.
+            pub const SPARSITY_DW: [(u16, u16); #ndw] = [#(#dw_rows),*];
+            /// Structurally non-zero entries of ∂F/∂ẇ.
+            pub const SPARSITY_DWDOT: [(u16, u16); #ndwdot] = [#(#dwdot_rows),*];
+            /// The Jacobians do not depend on t, w, ẇ or the known signals.
+            pub const JACOBIAN_IS_CONSTANT: bool = #constant;
+
+            /// `f ← F(t, w, ẇ, k)`.
+            #[allow(unused_variables, clippy::all)]
+            #[inline]
+            pub fn eval_residual(&self, t: f64, w: &[f64], wdot: &[f64], k: &[f64], f: &mut [f64]) {
+                #residual_body
+            }
+
+            /// `dw ← ∂F/∂w`, `dwdot ← ∂F/∂ẇ`, dense row-major N×N.
+            #[allow(unused_variables, clippy::all)]
+            #[inline]
+            pub fn eval_jacobians(&self, t: f64, w: &[f64], wdot: &[f64], k: &[f64], dw: &mut [f64], dwdot: &mut [f64]) {
+                for x in dw[..#nn].iter_mut() { *x = 0.0; }
+                for x in dwdot[..#nn].iter_mut() { *x = 0.0; }
+                #jac_body
+            }
+        }
+
+        impl ::servo_runtime::Dae for #ty {
+            fn dimension(&self) -> usize { #n }
+            fn known_len(&self) -> usize { #k }
+            fn kind(&self) -> ::servo_runtime::FormulationKind { ::servo_runtime::FormulationKind::#kind }
+            fn differential(&self) -> &[bool] { &Self::DIFFERENTIAL }
+            fn unknown_names(&self) -> &[&str] { &Self::UNKNOWNS }
+            fn reference_orders(&self) -> &[usize] { Self::REFERENCE_ORDERS }
+            fn jacobian_is_constant(&self) -> bool { #constant }
+            fn sparsity(&self) -> ::servo_runtime::Sparsity<'_> {
+                ::servo_runtime::Sparsity { dw: &Self::SPARSITY_DW, dwdot: &Self::SPARSITY_DWDOT }
+            }
+            fn residual(&mut self, t: f64, w: &[f64], wdot: &[f64], k: &[f64], f: &mut [f64]) {
+                self.eval_residual(t, w, wdot, k, f)
+            }
+            fn jacobians(&mut self, t: f64, w: &[f64], wdot: &[f64], k: &[f64], dw: &mut [f64], dwdot: &mut [f64]) {
+                self.eval_jacobians(t, w, wdot, k, dw, dwdot)
+            }
+        }
+    };
+    let constructor = quote! {
+        #[doc = #ctor_doc]
+        pub fn #ctor(self) -> #ty { #ty { params: self } }
+    };
+    Ok((item, constructor))
+}
+
+/// How each program input is read, and the local it is bound to: parameters from
+/// `self.params` (`p_m1`), then `t` (`time`), `w[i]` (`w_x1`), `wdot[i]` (`dot_x1`), `k[i]`
+/// (`k_z_d`). Names are the model's, made identifiers (`der(x[1])` → `der_x_1`), so the
+/// generated code reads like the equations.
+fn input_sources(model: &Model, f: &Formulation, params: &[Ident]) -> Vec<(Ident, TokenStream)> {
+    let mut taken = std::collections::HashSet::new();
+    let mut fresh = |prefix: &str, name: &str| -> Ident {
+        let mut base = format!("{prefix}{}", sanitize(name));
+        while !taken.insert(base.clone()) {
+            base.push('_');
+        }
+        Ident::new(&base, Span::call_site())
+    };
+    let mut out: Vec<(Ident, TokenStream)> = params
+        .iter()
+        .map(|p| (fresh("p_", &p.to_string()), quote! { self.params.#p }))
+        .collect();
+    out.push((fresh("", "time"), quote! { t }));
+    for (i, s) in f.unknowns.iter().enumerate() {
+        let at = Literal::usize_unsuffixed(i);
+        out.push((fresh("w_", model.cas.symbol_name(*s)), quote! { w[#at] }));
+    }
+    for (i, s) in f.unknowns.iter().enumerate() {
+        let at = Literal::usize_unsuffixed(i);
+        out.push((fresh("dot_", model.cas.symbol_name(*s)), quote! { wdot[#at] }));
+    }
+    for (i, s) in f.known.iter().enumerate() {
+        let at = Literal::usize_unsuffixed(i);
+        let name = model.cas.symbol_name(*s).replace('\'', "1");
+        out.push((fresh("k_", &name), quote! { k[#at] }));
+    }
+    out
+}
+
+/// `der(x[1])` → `der_x_1`: letters, digits and single underscores.
+fn sanitize(name: &str) -> String {
+    let mut out = String::new();
+    for c in name.chars() {
+        if c.is_ascii_alphanumeric() {
+            out.push(c);
+        } else if !out.ends_with('_') {
+            out.push('_');
+        }
+    }
+    out.trim_end_matches('_').to_owned()
+}
+
+/// One `let` per instruction, then the outputs stored through `target`.
+fn render(
+    p: &Program,
+    sources: &[(Ident, TokenStream)],
+    target: impl Fn(usize) -> TokenStream,
+) -> TokenStream {
+    let names: Vec<Ident> = sources.iter().map(|(n, _)| n.clone()).collect();
+    let used: Vec<bool> = {
+        let mut u = vec![false; sources.len()];
+        let mut mark = |o: &Operand| {
+            if let Operand::Input(i) = o {
+                u[*i as usize] = true;
+            }
+        };
+        for op in &p.instructions {
+            for o in operands(op) {
+                mark(o);
+            }
+        }
+        p.outputs.iter().for_each(&mut mark);
+        u
+    };
+        let inputs = sources
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| used[*i])
+        .map(|(_, (id, s))| quote! { let #id: f64 = #s; });
+    let temps = p.instructions.iter().enumerate().map(|(i, op)| {
+        let id = format_ident!("t{}", i);
+        let e = op_tokens(op, &names);
+        quote! { let #id: f64 = #e; }
+    });
+    let stores = p.outputs.iter().enumerate().map(|(i, o)| {
+        let t = target(i);
+        let v = operand(o, &names);
+        quote! { #t = #v; }
+    });
+    quote! { #(#inputs)* #(#temps)* #(#stores)* }
+}
+
+fn operands(op: &Op) -> Vec<&Operand> {
+    match op {
+        Op::Sum { plus, minus } => plus.iter().chain(minus).collect(),
+        Op::Product { numer, denom } => numer.iter().chain(denom).collect(),
+        Op::PowI(x, _) | Op::PowF(x, _) | Op::Sqrt(x) | Op::Func(_, x) => vec![x],
+        Op::Pow(x, y) => vec![x, y],
+    }
+}
+
+fn operand(o: &Operand, names: &[Ident]) -> TokenStream {
+    match o {
+        Operand::Temp(i) => {
+            let id = format_ident!("t{}", *i as usize);
+            quote! { #id }
+        }
+        Operand::Input(i) => {
+            let id = &names[*i as usize];
+            quote! { #id }
+        }
+        Operand::Const(c) => constant(*c),
+    }
+}
+
+fn constant(c: f64) -> TokenStream {
+    if c.is_nan() {
+        quote! { f64::NAN }
+    } else if c.is_infinite() {
+        if c > 0.0 { quote! { f64::INFINITY } } else { quote! { f64::NEG_INFINITY } }
+    } else if c < 0.0 {
+        let l = Literal::f64_unsuffixed(-c);
+        quote! { (-#l) }
+    } else {
+        let l = Literal::f64_unsuffixed(c);
+        quote! { #l }
+    }
+}
+
+fn op_tokens(op: &Op, names: &[Ident]) -> TokenStream {
+    let operand = |o: &Operand| operand(o, names);
+    let math = |f: &str, args: TokenStream| {
+        let id = Ident::new(f, Span::call_site());
+        quote! { ::servo_runtime::math::#id(#args) }
+    };
+    match op {
+        Op::Sum { plus, minus } => {
+            let first = plus.first().map(operand).unwrap_or_else(|| quote! { 0.0 });
+            let rest_plus = plus.iter().skip(1).map(operand);
+            let minus = minus.iter().map(operand);
+            quote! { #first #(+ #rest_plus)* #(- #minus)* }
+        }
+        Op::Product { numer, denom } => {
+            let first = numer.first().map(operand).unwrap_or_else(|| quote! { 1.0 });
+            let rest = numer.iter().skip(1).map(operand);
+            let num = quote! { #first #(* #rest)* };
+            if denom.is_empty() {
+                num
+            } else {
+                let d0 = operand(&denom[0]);
+                let drest = denom.iter().skip(1).map(operand);
+                quote! { #num / (#d0 #(* #drest)*) }
+            }
+        }
+        Op::PowI(x, n) => {
+            let x = operand(x);
+            match n {
+                2 => quote! { #x * #x },
+                3 => quote! { #x * #x * #x },
+                _ => math("powi", quote! { #x, #n }),
+            }
+        }
+        Op::PowF(x, r) => {
+            let x = operand(x);
+            let r = constant(*r);
+            math("powf", quote! { #x, #r })
+        }
+        Op::Pow(x, y) => {
+            let (x, y) = (operand(x), operand(y));
+            math("powf", quote! { #x, #y })
+        }
+        Op::Sqrt(x) => math("sqrt", operand(x)),
+        Op::Func(f, x) => {
+            let name = match f {
+                Func::Sin => "sin",
+                Func::Cos => "cos",
+                Func::Tan => "tan",
+                Func::Exp => "exp",
+                Func::Ln => "ln",
+                Func::Abs => "abs",
+            };
+            math(name, operand(x))
+        }
+    }
+}
+
+/// The code for every model of a `.servo` source, formatted (`servo codegen`).
+pub fn codegen_source(src: &str, models: &[Model]) -> Result<String, EmitError> {
+    let mut items = TokenStream::new();
+    for m in models {
+        items.extend(emit_model(m, src)?);
+    }
+    let file: syn::File = syn::parse2(items).map_err(|e| EmitError(format!("generated code does not parse: {e}")))?;
+    Ok(prettyplease::unparse(&file))
+}

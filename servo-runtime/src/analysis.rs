@@ -1,0 +1,34 @@
+//! The analysis a generated model carries as a constant (computed at compile time at the
+//! default parameter values; `servo analyze` redoes it at others).
+
+/// How the inputs reach the outputs (seed Sect. 3, Fig. 2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Realization {
+    /// rank P = m.
+    Orthogonal,
+    /// 0 < rank P < m.
+    Mixed,
+    /// P = 0.
+    Tangential,
+}
+
+/// The analysis of a model at its default parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModelAnalysis {
+    /// P = H M⁻¹ B, printed entry by entry, row-major.
+    pub p: &'static [&'static [&'static str]],
+    /// Generic rank of P.
+    pub p_rank: usize,
+    /// From the rank.
+    pub realization: Realization,
+    /// Vector relative degree; `None` where the decoupling matrix is singular.
+    pub relative_degree: Option<&'static [usize]>,
+    /// Differentiation index of the servo-constraint DAE.
+    pub dae_index: usize,
+    /// Dimension of the internal dynamics.
+    pub internal_dynamics_dim: usize,
+    /// No internal dynamics.
+    pub flat: bool,
+    /// All zeros in the open left half-plane; `None` without internal dynamics.
+    pub minimum_phase: Option<bool>,
+}
