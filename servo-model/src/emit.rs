@@ -170,7 +170,7 @@ fn formulation_type(
     inputs.extend(&f.unknowns);
     inputs.extend(&f.derivatives);
     inputs.extend(&f.known);
-        let sources = input_sources(model, f, params);
+    let sources = input_sources(model, f, params);
     let residual = Program::compile(&mut model.cas, &inputs, &f.residual)
         .map_err(|e| EmitError(format!("{} / {}: {e}", model.name, f.kind.as_str())))?;
     let dw_pattern = Formulation::pattern(&model.cas, &f.dw);
@@ -179,10 +179,14 @@ fn formulation_type(
         .iter()
         .map(|(r, c)| f.dw.get(*r as usize, *c as usize))
         .collect();
-    jac_exprs.extend(dwdot_pattern.iter().map(|(r, c)| f.dwdot.get(*r as usize, *c as usize)));
+    jac_exprs.extend(
+        dwdot_pattern
+            .iter()
+            .map(|(r, c)| f.dwdot.get(*r as usize, *c as usize)),
+    );
     let jacobian = Program::compile(&mut model.cas, &inputs, &jac_exprs)
         .map_err(|e| EmitError(format!("{} / {}: {e}", model.name, f.kind.as_str())))?;
-        let residual_body = render(&residual, &sources, |i| {
+    let residual_body = render(&residual, &sources, |i| {
         let i = Literal::usize_unsuffixed(i);
         quote! { f[#i] }
     });
@@ -276,7 +280,7 @@ fn formulation_type(
             fn known_len(&self) -> usize { #k }
             fn kind(&self) -> ::servo_runtime::FormulationKind { ::servo_runtime::FormulationKind::#kind }
             fn differential(&self) -> &[bool] { &Self::DIFFERENTIAL }
-            fn unknown_names(&self) -> &[&str] { &Self::UNKNOWNS }
+            fn unknown_name(&self, i: usize) -> &str { Self::UNKNOWNS[i] }
             fn reference_orders(&self) -> &[usize] { Self::REFERENCE_ORDERS }
             fn jacobian_is_constant(&self) -> bool { #constant }
             fn sparsity(&self) -> ::servo_runtime::Sparsity<'_> {
@@ -321,7 +325,10 @@ fn input_sources(model: &Model, f: &Formulation, params: &[Ident]) -> Vec<(Ident
     }
     for (i, s) in f.unknowns.iter().enumerate() {
         let at = Literal::usize_unsuffixed(i);
-        out.push((fresh("dot_", model.cas.symbol_name(*s)), quote! { wdot[#at] }));
+        out.push((
+            fresh("dot_", model.cas.symbol_name(*s)),
+            quote! { wdot[#at] },
+        ));
     }
     for (i, s) in f.known.iter().enumerate() {
         let at = Literal::usize_unsuffixed(i);
@@ -366,7 +373,7 @@ fn render(
         p.outputs.iter().for_each(&mut mark);
         u
     };
-        let inputs = sources
+    let inputs = sources
         .iter()
         .enumerate()
         .filter(|(i, _)| used[*i])
@@ -411,7 +418,11 @@ fn constant(c: f64) -> TokenStream {
     if c.is_nan() {
         quote! { f64::NAN }
     } else if c.is_infinite() {
-        if c > 0.0 { quote! { f64::INFINITY } } else { quote! { f64::NEG_INFINITY } }
+        if c > 0.0 {
+            quote! { f64::INFINITY }
+        } else {
+            quote! { f64::NEG_INFINITY }
+        }
     } else if c < 0.0 {
         let l = Literal::f64_unsuffixed(-c);
         quote! { (-#l) }
@@ -484,6 +495,7 @@ pub fn codegen_source(src: &str, models: &[Model]) -> Result<String, EmitError> 
     for m in models {
         items.extend(emit_model(m, src)?);
     }
-    let file: syn::File = syn::parse2(items).map_err(|e| EmitError(format!("generated code does not parse: {e}")))?;
+    let file: syn::File =
+        syn::parse2(items).map_err(|e| EmitError(format!("generated code does not parse: {e}")))?;
     Ok(prettyplease::unparse(&file))
 }

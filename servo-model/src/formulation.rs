@@ -45,7 +45,12 @@ impl Kind {
     }
 
     /// Every form, in a fixed order.
-    pub const ALL: [Kind; 4] = [Kind::Original, Kind::Projected, Kind::Substituted, Kind::Forward];
+    pub const ALL: [Kind; 4] = [
+        Kind::Original,
+        Kind::Projected,
+        Kind::Substituted,
+        Kind::Forward,
+    ];
 }
 
 /// One formulation of a model: residual, unknowns, known signals, Jacobians.
@@ -230,7 +235,12 @@ fn motion_rows(model: &mut Model, lambdas: &[Symbol]) -> Vec<ExprId> {
 
 fn kinematic_rows(model: &mut Model) -> Vec<ExprId> {
     let mut rows = Vec::new();
-    for (y, v) in model.coordinates.clone().iter().zip(model.velocities.clone()) {
+    for (y, v) in model
+        .coordinates
+        .clone()
+        .iter()
+        .zip(model.velocities.clone())
+    {
         let yd = dot(&mut model.cas, *y);
         let yde = model.cas.sym_expr(yd);
         let ve = model.cas.sym_expr(v);
@@ -333,14 +343,24 @@ fn original(model: &mut Model) -> Result<Formulation, FormulationError> {
     unknowns.extend(&model.states);
     unknowns.extend(&model.inputs);
     let orders = vec![0; model.outputs.len()];
-    assemble(model, Kind::Original, unknowns, known, orders, residual, Vec::new())
+    assemble(
+        model,
+        Kind::Original,
+        unknowns,
+        known,
+        orders,
+        residual,
+        Vec::new(),
+    )
 }
 
 /// Eqs. 3.16–3.19: `ẏ = v`, `Gᵀ(M v̇ − q − B u) = 0`, `H M⁻¹(q + B u) + Ḣ v − z̈_d = 0`,
 /// `z − z_d = 0`, with `H G = 0` (Eq. 3.14).
 fn projected(model: &mut Model) -> Result<Formulation, FormulationError> {
     if model.outputs.is_empty() {
-        return Err(FormulationError::NotApplicable("the model has no outputs".into()));
+        return Err(FormulationError::NotApplicable(
+            "the model has no outputs".into(),
+        ));
     }
     if !model.constraints.is_empty() {
         return Err(FormulationError::NotApplicable(
@@ -417,7 +437,15 @@ fn projected(model: &mut Model) -> Result<Formulation, FormulationError> {
     let mut unknowns = model.coordinates.clone();
     unknowns.extend(&model.velocities);
     unknowns.extend(&model.inputs);
-    assemble(model, Kind::Projected, unknowns, known, vec![2; m], residual, Vec::new())
+    assemble(
+        model,
+        Kind::Projected,
+        unknowns,
+        known,
+        vec![2; m],
+        residual,
+        Vec::new(),
+    )
 }
 
 /// Sect. 3.2.3, generalized: each output is solved for one coordinate it is affine in
@@ -426,13 +454,16 @@ fn projected(model: &mut Model) -> Result<Formulation, FormulationError> {
 /// coordinates; the servo-constraints are then satisfied identically and dropped.
 fn substituted(model: &mut Model) -> Result<Formulation, FormulationError> {
     if model.outputs.is_empty() {
-        return Err(FormulationError::NotApplicable("the model has no outputs".into()));
+        return Err(FormulationError::NotApplicable(
+            "the model has no outputs".into(),
+        ));
     }
-    if model
-        .outputs
-        .iter()
-        .any(|o| model.states.iter().any(|w| model.cas.depends_on(o.expr, *w)))
-    {
+    if model.outputs.iter().any(|o| {
+        model
+            .states
+            .iter()
+            .any(|w| model.cas.depends_on(o.expr, *w))
+    }) {
         return Err(FormulationError::NotApplicable(
             "an output depends on a first-order state, not on the coordinates alone".into(),
         ));
@@ -507,7 +538,15 @@ fn substituted(model: &mut Model) -> Result<Formulation, FormulationError> {
     unknowns.extend(&model.inputs);
     let replaced = chosen.iter().map(|&k| model.coordinates[k]).collect();
     let m = model.outputs.len();
-    assemble(model, Kind::Substituted, unknowns, known, vec![2; m], residual, replaced)
+    assemble(
+        model,
+        Kind::Substituted,
+        unknowns,
+        known,
+        vec![2; m],
+        residual,
+        replaced,
+    )
 }
 
 /// For each output, a coordinate it is affine in, that no other output reaches, with a
@@ -517,7 +556,8 @@ fn choose_replaced(model: &mut Model) -> Result<Vec<usize>, FormulationError> {
     let n = model.coordinates.len();
     let actuated: Vec<bool> = (0..n)
         .map(|i| {
-            (0..model.inputs.len()).any(|k| !model.cas.is_zero_literal(model.input_matrix.get(i, k)))
+            (0..model.inputs.len())
+                .any(|k| !model.cas.is_zero_literal(model.input_matrix.get(i, k)))
         })
         .collect();
     let mut order: Vec<usize> = (0..n).filter(|i| actuated[*i]).collect();
@@ -573,7 +613,15 @@ fn forward(model: &mut Model) -> Result<Formulation, FormulationError> {
     unknowns.extend(&lambdas);
     unknowns.extend(&model.states);
     let known = model.inputs.clone();
-    assemble(model, Kind::Forward, unknowns, known, Vec::new(), residual, Vec::new())
+    assemble(
+        model,
+        Kind::Forward,
+        unknowns,
+        known,
+        Vec::new(),
+        residual,
+        Vec::new(),
+    )
 }
 
 /// A readable account of a formulation: unknowns, known signals, residual, and the Newton
@@ -583,12 +631,29 @@ pub fn describe(model: &mut Model, f: &Formulation) -> String {
     let mut out = String::new();
     let cas = &mut model.cas;
     let names = |cas: &Cas, v: &[Symbol]| -> String {
-        v.iter().map(|s| cas.symbol_name(*s).to_owned()).collect::<Vec<_>>().join(", ")
+        v.iter()
+            .map(|s| cas.symbol_name(*s).to_owned())
+            .collect::<Vec<_>>()
+            .join(", ")
     };
-    let _ = writeln!(out, "{} / {} (N = {})", model.name, f.kind.as_str(), f.dimension());
+    let _ = writeln!(
+        out,
+        "{} / {} (N = {})",
+        model.name,
+        f.kind.as_str(),
+        f.dimension()
+    );
     let _ = writeln!(out, "unknowns w = [{}]", names(cas, &f.unknowns));
-    let diff: Vec<&str> = f.differential.iter().map(|d| if *d { "d" } else { "a" }).collect();
-    let _ = writeln!(out, "differential (d) / algebraic (a) = [{}]", diff.join(", "));
+    let diff: Vec<&str> = f
+        .differential
+        .iter()
+        .map(|d| if *d { "d" } else { "a" })
+        .collect();
+    let _ = writeln!(
+        out,
+        "differential (d) / algebraic (a) = [{}]",
+        diff.join(", ")
+    );
     let _ = writeln!(out, "known k = [{}]", names(cas, &f.known));
     let _ = writeln!(out, "constant Jacobian: {}", f.constant_jacobian);
     let _ = writeln!(out, "F:");
@@ -601,7 +666,12 @@ pub fn describe(model: &mut Model, f: &Formulation) -> String {
     let cells: Vec<Vec<String>> = (0..j.rows())
         .map(|r| (0..j.cols()).map(|c| cas.print(j.get(r, c))).collect())
         .collect();
-    let width = cells.iter().flatten().map(|c| c.chars().count()).max().unwrap_or(1);
+    let width = cells
+        .iter()
+        .flatten()
+        .map(|c| c.chars().count())
+        .max()
+        .unwrap_or(1);
     for row in &cells {
         let padded: Vec<String> = row.iter().map(|c| format!("{c:>width$}")).collect();
         let _ = writeln!(out, "  [ {} ]", padded.join("  "));

@@ -17,13 +17,14 @@ pub mod lower;
 pub mod model;
 pub mod parser;
 pub mod report;
+pub mod tape;
 
 pub use analysis::{
     Analysis, AnalysisError, Realization, analyze, coupling_matrix, transfer_function,
 };
-pub use formulation::{Formulation, FormulationError, Kind, available, formulate};
-pub use emit::{EmitError, codegen_source, emit_model};
 pub use diagnostic::{Diagnostic, Diagnostics};
+pub use emit::{EmitError, codegen_source, emit_model};
+pub use formulation::{Formulation, FormulationError, Kind, available, formulate};
 pub use lower::{compile_source, constant_value, lower};
 pub use model::{Form, Model, Output, Parameter};
 pub use parser::{parse_expression, parse_models, parse_source};

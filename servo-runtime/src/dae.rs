@@ -63,8 +63,8 @@ pub trait Dae {
     /// Per unknown: whether its derivative appears in F (differential) or not (algebraic).
     fn differential(&self) -> &[bool];
 
-    /// Names of the unknowns, in order (`x1`, `der(x1)`, `lambda1`, `F`, …).
-    fn unknown_names(&self) -> &[&str];
+    /// Name of unknown `i` (`x1`, `der(x1)`, `lambda1`, `F`, …); `i < N`.
+    fn unknown_name(&self, i: usize) -> &str;
 
     /// Per output: the highest derivative of the reference that `k` carries (inverse
     /// formulations; empty for the forward model).

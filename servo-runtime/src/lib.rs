@@ -10,6 +10,8 @@
 pub mod analysis;
 pub mod dae;
 pub mod math;
+#[cfg(feature = "std")]
+pub mod tape;
 
 pub use analysis::{ModelAnalysis, Realization};
 pub use dae::{Dae, FormulationKind, Sparsity};
