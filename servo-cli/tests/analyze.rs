@@ -144,3 +144,37 @@ fn model_errors_point_at_the_token() {
     assert!(err.contains('^'), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `servo codegen` prints the macro's code, formatted, naming only servo_runtime paths.
+#[test]
+fn codegen_prints_readable_code() {
+    let (ok, stdout, err) = servo(&["codegen", "models/mass_on_car.servo"]);
+    assert!(ok, "{err}");
+    for expected in [
+        "pub struct MassOnCar {",
+        "impl ::core::default::Default for MassOnCar",
+        "pub const ANALYSIS: ::servo_runtime::ModelAnalysis",
+        "impl ::servo_runtime::Dae for MassOnCarOriginal",
+        "impl ::servo_runtime::Dae for MassOnCarProjected",
+        "impl ::servo_runtime::Dae for MassOnCarSubstituted",
+        "impl ::servo_runtime::Dae for MassOnCarForward",
+        "let p_alpha: f64 = self.params.alpha;",
+    ] {
+        assert!(
+            stdout.contains(expected),
+            "missing `{expected}` in:\n{stdout}"
+        );
+    }
+    // Every path outside the crate itself goes through servo_runtime or core.
+    for line in stdout.lines() {
+        if let Some(i) = line.find("::") {
+            let before = &line[..i];
+            assert!(
+                !before.ends_with("std")
+                    && !before.ends_with("servo_model")
+                    && !before.ends_with("servo_cas"),
+                "{line}"
+            );
+        }
+    }
+}
