@@ -625,7 +625,7 @@ fn forward(model: &mut Model) -> Result<Formulation, FormulationError> {
 }
 
 /// A readable account of a formulation: unknowns, known signals, residual, and the Newton
-/// matrix `J = ∂F/∂w + h ∂F/∂ẇ` with `h` standing for 1/Δt (the snapshot format).
+/// matrix `J = ∂F/∂w + (1/dt) ∂F/∂ẇ`, `1/dt` printed as a symbol (the snapshot format).
 pub fn describe(model: &mut Model, f: &Formulation) -> String {
     use std::fmt::Write;
     let mut out = String::new();
@@ -660,9 +660,10 @@ pub fn describe(model: &mut Model, f: &Formulation) -> String {
     for (i, r) in f.residual.iter().enumerate() {
         let _ = writeln!(out, "  F{} = {}", i + 1, cas.print(*r));
     }
-    let h = cas.symbol("h");
+    // A name no DSL identifier can take, so it never merges with a parameter `h`.
+    let h = cas.symbol("1/dt");
     let j = f.newton_matrix(cas, h);
-    let _ = writeln!(out, "J = dF/dw + h dF/d(dot w), h = 1/dt:");
+    let _ = writeln!(out, "J = dF/dw + (1/dt) dF/d(dot w):");
     let cells: Vec<Vec<String>> = (0..j.rows())
         .map(|r| (0..j.cols()).map(|c| cas.print(j.get(r, c))).collect())
         .collect();

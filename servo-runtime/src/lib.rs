@@ -10,8 +10,10 @@
 pub mod analysis;
 pub mod dae;
 pub mod math;
+pub mod trajectory;
 #[cfg(feature = "std")]
 pub mod tape;
 
 pub use analysis::{ModelAnalysis, Realization};
 pub use dae::{Dae, FormulationKind, Sparsity};
+pub use trajectory::{Smoothstep, Trajectory, TrajectoryError};

@@ -1,0 +1,214 @@
+//! Reference trajectories with exact derivatives of every order (DESIGN.md, "Trajectories").
+
+/// A reference signal z_d(t) whose derivatives are known exactly.
+pub trait Trajectory {
+    /// `out[j] = z_d^(j)(t)` for `j < out.len()` (value first).
+    fn derivatives(&self, t: f64, out: &mut [f64]);
+}
+
+/// `smoothstep(z0, z1, t0, tf, s)`: `z0 + (z1 − z0) p_s(τ)`, `τ = (t − t0)/(tf − t0)` clamped
+/// to [0, 1], where `p_s` is the polynomial of degree 2s + 1 with `p(0) = 0`, `p(1) = 1` and
+/// derivatives 1…s zero at both ends. Its input is continuous when s is at least the relative
+/// degree.
+///
+/// Evaluated in stable forms rather than by monomial coefficients (which reach 10¹⁰ and
+/// cancel for large s): the value in Bernstein form,
+/// `p_s(τ) = Σ_{k=s+1}^{2s+1} C(2s+1, k) τ^k (1−τ)^(2s+1−k)`, and the derivatives from
+/// `p_s'(τ) = (2s+1) C(2s, s) τ^s (1−τ)^s` by Leibniz's rule.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Smoothstep {
+    /// Start value.
+    pub z0: f64,
+    /// End value.
+    pub z1: f64,
+    /// Start time.
+    pub t0: f64,
+    /// End time.
+    pub tf: f64,
+    /// Smoothness: derivatives 1…s vanish at both ends.
+    pub s: usize,
+}
+
+/// Why a smoothstep cannot be built.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TrajectoryError {
+    /// `tf ≤ t0` or a non-finite argument.
+    BadTimes,
+    /// `s` above [`Smoothstep::MAX_S`].
+    TooSmooth,
+}
+
+impl core::fmt::Display for TrajectoryError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            TrajectoryError::BadTimes => write!(f, "smoothstep needs finite values and tf > t0"),
+            TrajectoryError::TooSmooth => {
+                write!(f, "smoothstep supports s ≤ {}", Smoothstep::MAX_S)
+            }
+        }
+    }
+}
+
+impl Smoothstep {
+    /// The largest supported s.
+    pub const MAX_S: usize = 30;
+
+    /// Build; errors on `tf ≤ t0`, non-finite values or `s > MAX_S`.
+    pub fn new(z0: f64, z1: f64, t0: f64, tf: f64, s: usize) -> Result<Smoothstep, TrajectoryError> {
+        if !(z0.is_finite() && z1.is_finite() && t0.is_finite() && tf.is_finite()) || tf <= t0 {
+            return Err(TrajectoryError::BadTimes);
+        }
+        if s > Self::MAX_S {
+            return Err(TrajectoryError::TooSmooth);
+        }
+        Ok(Smoothstep { z0, z1, t0, tf, s })
+    }
+
+    /// `p_s^(j)(τ)` for τ in [0, 1].
+    pub fn polynomial_derivative(&self, tau: f64, j: usize) -> f64 {
+        let s = self.s;
+        let u = 1.0 - tau;
+        if j == 0 {
+            let n = 2 * s + 1;
+            return (s + 1..=n)
+                .map(|k| binomial(n, k) * powi(tau, k) * powi(u, n - k))
+                .sum();
+        }
+        // D^m [τ^s (1−τ)^s], m = j − 1.
+        let m = j - 1;
+        let mut acc = 0.0;
+        for i in 0..=m {
+            let (a, b) = (i, m - i);
+            if a > s || b > s {
+                continue;
+            }
+            let left = falling(s, a) * powi(tau, s - a);
+            let right = falling(s, b) * powi(u, s - b) * if b % 2 == 0 { 1.0 } else { -1.0 };
+            acc += binomial(m, i) * left * right;
+        }
+        (2 * s + 1) as f64 * binomial(2 * s, s) * acc
+    }
+}
+
+fn binomial(n: usize, k: usize) -> f64 {
+    if k > n {
+        return 0.0;
+    }
+    let k = k.min(n - k);
+    let mut r = 1.0;
+    for i in 0..k {
+        r = r * (n - i) as f64 / (i + 1) as f64;
+    }
+    libm::round(r)
+}
+
+/// n (n−1) … (n−k+1).
+fn falling(n: usize, k: usize) -> f64 {
+    (0..k).map(|q| (n - q) as f64).product()
+}
+
+fn powi(x: f64, n: usize) -> f64 {
+    crate::math::powi(x, n as i32)
+}
+
+impl Trajectory for Smoothstep {
+    fn derivatives(&self, t: f64, out: &mut [f64]) {
+        let span = self.tf - self.t0;
+        let tau = (t - self.t0) / span;
+        for (j, o) in out.iter_mut().enumerate() {
+            *o = if tau <= 0.0 {
+                if j == 0 { self.z0 } else { 0.0 }
+            } else if tau >= 1.0 {
+                if j == 0 { self.z1 } else { 0.0 }
+            } else {
+                let p = self.polynomial_derivative(tau, j);
+                let scale = libm::pow(span, -(j as f64));
+                let base = if j == 0 { self.z0 } else { 0.0 };
+                base + (self.z1 - self.z0) * p * scale
+            };
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Monomial coefficients of p_s by the textbook formula
+    /// `τ^(s+1) Σ_n C(s+n, n) C(2s+1, s−n) (−τ)^n` (exact integers for small s).
+    fn monomial(s: usize) -> std::vec::Vec<f64> {
+        let mut c = std::vec![0.0; 2 * s + 2];
+        for n in 0..=s {
+            let sign = if n % 2 == 0 { 1.0 } else { -1.0 };
+            c[s + 1 + n] = sign * binomial(s + n, n) * binomial(2 * s + 1, s - n);
+        }
+        c
+    }
+
+    #[test]
+    fn textbook_polynomials() {
+        // By hand: s = 1: 3τ² − 2τ³; s = 2: 10τ³ − 15τ⁴ + 6τ⁵.
+        assert_eq!(monomial(1), [0.0, 0.0, 3.0, -2.0]);
+        assert_eq!(monomial(2), [0.0, 0.0, 0.0, 10.0, -15.0, 6.0]);
+    }
+
+    #[test]
+    fn stable_forms_equal_the_monomial_form() {
+        for s in 0..=8 {
+            let p = Smoothstep::new(0.0, 1.0, 0.0, 1.0, s).unwrap();
+            let c = monomial(s);
+            for &tau in &[0.1, 0.37, 0.5, 0.81, 0.99] {
+                for j in 0..=2 * s + 1 {
+                                        let terms = c
+                        .iter()
+                        .enumerate()
+                        .filter(|(i, _)| *i >= j)
+                        .map(|(i, ci)| ci * falling(i, j) * libm::pow(tau, (i - j) as f64));
+                    let direct: f64 = terms.clone().sum();
+                    // The monomial sum cancels: its rounding error is about ε Σ|terms|.
+                    let magnitude: f64 = terms.map(f64::abs).sum();
+                    let stable = p.polynomial_derivative(tau, j);
+                    assert!(
+                        (direct - stable).abs() <= 1e-14 * magnitude + 1e-12,
+                        "s = {s}, j = {j}, τ = {tau}: {direct} vs {stable}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn end_conditions_hold_for_large_s() {
+        for s in [1, 4, 10, 20, 30] {
+            let p = Smoothstep::new(0.0, 1.0, 0.0, 1.0, s).unwrap();
+            assert!((p.polynomial_derivative(1.0, 0) - 1.0).abs() < 1e-14);
+            assert_eq!(p.polynomial_derivative(0.0, 0), 0.0);
+            for j in 1..=s {
+                assert_eq!(p.polynomial_derivative(0.0, j), 0.0, "s = {s}, j = {j} at 0");
+                assert_eq!(p.polynomial_derivative(1.0, j), 0.0, "s = {s}, j = {j} at 1");
+            }
+        }
+    }
+
+    #[test]
+    fn derivatives_match_finite_differences_and_clamp() {
+        let p = Smoothstep::new(0.5, 2.5, 0.0, 10.0, 4).unwrap();
+        let mut d = [0.0; 6];
+        let mut dp = [0.0; 6];
+        let mut dm = [0.0; 6];
+        let (t, h) = (3.7, 1e-5);
+        p.derivatives(t, &mut d);
+        p.derivatives(t + h, &mut dp);
+        p.derivatives(t - h, &mut dm);
+        for j in 0..5 {
+            let fd = (dp[j] - dm[j]) / (2.0 * h);
+            assert!((fd - d[j + 1]).abs() < 1e-6 * (1.0 + d[j + 1].abs()), "order {}", j + 1);
+        }
+        p.derivatives(-1.0, &mut d);
+        assert_eq!(d, [0.5, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        p.derivatives(12.0, &mut d);
+        assert_eq!(d, [2.5, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        p.derivatives(5.0, &mut d);
+        assert!((d[0] - 1.5).abs() < 1e-15, "symmetric midpoint");
+    }
+}
