@@ -37,10 +37,11 @@ fn inline_model_has_the_design_api() {
     assert_eq!(orig.kind(), FormulationKind::Original);
     assert_eq!(OscillatorOriginal::UNKNOWNS, ["x", "der(x)", "F"]);
     assert_eq!(OscillatorOriginal::DIFFERENTIAL, [true, true, false]);
-    assert!(OscillatorOriginal::JACOBIAN_IS_CONSTANT);
+    const { assert!(OscillatorOriginal::JACOBIAN_IS_CONSTANT) };
     let mut f = [0.0; 3];
     orig.residual(0.0, &[0.5, 1.0, 3.0], &[1.5, -1.0, 0.0], &[0.25], &mut f);
-    assert_eq!(f, [0.5, 2.0 * -1.0 + 8.0 * 0.5 - 3.0, 0.25]);
+    // m v̇ + k x − F = 2·(−1) + 8·0.5 − 3.
+    assert_eq!(f, [0.5, -2.0 + 8.0 * 0.5 - 3.0, 0.25]);
     // Forward model: known = [F].
     let fwd = Oscillator::default().forward();
     assert_eq!(fwd.known_len(), 1);

@@ -13,6 +13,9 @@
 //! - the known signals k: per output, `z_d^(0) … z_d^(d)` (symbols `z_d`, `z_d'`, `z_d''`),
 //!   or the inputs u for the forward model.
 
+// Matrix code indexes rows and columns together.
+#![allow(clippy::needless_range_loop)]
+
 use std::collections::HashMap;
 
 use servo_cas::{Cas, ExprId, Matrix, Symbol};

@@ -9,11 +9,16 @@
 
 pub mod analysis;
 pub mod dae;
+pub mod integrator;
+pub mod linalg;
 pub mod math;
-pub mod trajectory;
 #[cfg(feature = "std")]
 pub mod tape;
+pub mod trajectory;
 
 pub use analysis::{ModelAnalysis, Realization};
 pub use dae::{Dae, FormulationKind, Sparsity};
+pub use integrator::{
+    Buffers, Integrator, Method, NewtonOptions, SolveError, StepStats, consistent_initial_values,
+};
 pub use trajectory::{Smoothstep, Trajectory, TrajectoryError};

@@ -54,7 +54,13 @@ impl Smoothstep {
     pub const MAX_S: usize = 30;
 
     /// Build; errors on `tf ≤ t0`, non-finite values or `s > MAX_S`.
-    pub fn new(z0: f64, z1: f64, t0: f64, tf: f64, s: usize) -> Result<Smoothstep, TrajectoryError> {
+    pub fn new(
+        z0: f64,
+        z1: f64,
+        t0: f64,
+        tf: f64,
+        s: usize,
+    ) -> Result<Smoothstep, TrajectoryError> {
         if !(z0.is_finite() && z1.is_finite() && t0.is_finite() && tf.is_finite()) || tf <= t0 {
             return Err(TrajectoryError::BadTimes);
         }
@@ -159,7 +165,7 @@ mod tests {
             let c = monomial(s);
             for &tau in &[0.1, 0.37, 0.5, 0.81, 0.99] {
                 for j in 0..=2 * s + 1 {
-                                        let terms = c
+                    let terms = c
                         .iter()
                         .enumerate()
                         .filter(|(i, _)| *i >= j)
@@ -184,8 +190,16 @@ mod tests {
             assert!((p.polynomial_derivative(1.0, 0) - 1.0).abs() < 1e-14);
             assert_eq!(p.polynomial_derivative(0.0, 0), 0.0);
             for j in 1..=s {
-                assert_eq!(p.polynomial_derivative(0.0, j), 0.0, "s = {s}, j = {j} at 0");
-                assert_eq!(p.polynomial_derivative(1.0, j), 0.0, "s = {s}, j = {j} at 1");
+                assert_eq!(
+                    p.polynomial_derivative(0.0, j),
+                    0.0,
+                    "s = {s}, j = {j} at 0"
+                );
+                assert_eq!(
+                    p.polynomial_derivative(1.0, j),
+                    0.0,
+                    "s = {s}, j = {j} at 1"
+                );
             }
         }
     }
@@ -202,7 +216,11 @@ mod tests {
         p.derivatives(t - h, &mut dm);
         for j in 0..5 {
             let fd = (dp[j] - dm[j]) / (2.0 * h);
-            assert!((fd - d[j + 1]).abs() < 1e-6 * (1.0 + d[j + 1].abs()), "order {}", j + 1);
+            assert!(
+                (fd - d[j + 1]).abs() < 1e-6 * (1.0 + d[j + 1].abs()),
+                "order {}",
+                j + 1
+            );
         }
         p.derivatives(-1.0, &mut d);
         assert_eq!(d, [0.5, 0.0, 0.0, 0.0, 0.0, 0.0]);

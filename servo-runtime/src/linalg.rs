@@ -1,0 +1,116 @@
+//! Dense LU with partial pivoting on caller-owned slices (no allocation, no panics on
+//! singular or non-finite input: those are values).
+
+// Index loops read like the linear algebra they implement.
+#![allow(clippy::needless_range_loop)]
+
+/// Why a factorization failed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Singular {
+    /// No usable pivot in this column (all candidates zero or below the threshold).
+    Pivot {
+        /// The column.
+        column: usize,
+        /// The largest candidate's magnitude.
+        magnitude: f64,
+    },
+    /// A non-finite entry.
+    NonFinite,
+}
+
+/// Factor the row-major n×n `a` in place (L below the diagonal with unit diagonal, U on and
+/// above), recording row swaps in `piv`. A pivot smaller than `1e-14` times the column's
+/// largest original entry (or exactly zero) counts as singular.
+pub fn lu_factor(a: &mut [f64], n: usize, piv: &mut [usize]) -> Result<(), Singular> {
+    if a[..n * n].iter().any(|x| !x.is_finite()) {
+        return Err(Singular::NonFinite);
+    }
+    let scale = a[..n * n].iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    for k in 0..n {
+        let (mut p, mut best) = (k, 0.0);
+        for r in k..n {
+            let v = a[r * n + k].abs();
+            if v > best {
+                best = v;
+                p = r;
+            }
+        }
+        if best == 0.0 || best <= 1e-14 * scale {
+            return Err(Singular::Pivot {
+                column: k,
+                magnitude: best,
+            });
+        }
+        piv[k] = p;
+        if p != k {
+            for c in 0..n {
+                a.swap(k * n + c, p * n + c);
+            }
+        }
+        let d = a[k * n + k];
+        for r in k + 1..n {
+            let l = a[r * n + k] / d;
+            a[r * n + k] = l;
+            if l != 0.0 {
+                for c in k + 1..n {
+                    a[r * n + c] -= l * a[k * n + c];
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Solve `A x = b` in place with the factors of [`lu_factor`].
+pub fn lu_solve(lu: &[f64], n: usize, piv: &[usize], b: &mut [f64]) {
+    for k in 0..n {
+        let p = piv[k];
+        if p != k {
+            b.swap(k, p);
+        }
+    }
+    for r in 0..n {
+        let mut s = b[r];
+        for c in 0..r {
+            s -= lu[r * n + c] * b[c];
+        }
+        b[r] = s;
+    }
+    for r in (0..n).rev() {
+        let mut s = b[r];
+        for c in r + 1..n {
+            s -= lu[r * n + c] * b[c];
+        }
+        b[r] = s / lu[r * n + r];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn solves_a_pivoting_system() {
+        // [0 2 1; 1 1 1; 2 1 0] x = [7, 6, 4] has x = [1, 2, 3] (by hand).
+        let mut a = [0.0, 2.0, 1.0, 1.0, 1.0, 1.0, 2.0, 1.0, 0.0];
+        let mut piv = [0; 3];
+        lu_factor(&mut a, 3, &mut piv).unwrap();
+        let mut b = [7.0, 6.0, 4.0];
+        lu_solve(&a, 3, &piv, &mut b);
+        for (x, e) in b.iter().zip([1.0, 2.0, 3.0]) {
+            assert!((x - e).abs() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn singular_and_non_finite_are_errors() {
+        let mut a = [1.0, 2.0, 2.0, 4.0];
+        let mut piv = [0; 2];
+        assert!(matches!(
+            lu_factor(&mut a, 2, &mut piv),
+            Err(Singular::Pivot { column: 1, .. })
+        ));
+        let mut b = [1.0, f64::NAN, 0.0, 1.0];
+        assert_eq!(lu_factor(&mut b, 2, &mut piv), Err(Singular::NonFinite));
+    }
+}
