@@ -5,6 +5,7 @@
 
 mod analyze;
 mod codegen;
+mod solve;
 
 use std::process::ExitCode;
 
@@ -16,7 +17,7 @@ use clap::{Parser, Subcommand};
     name = "servo",
     version,
     about,
-    after_help = "solve, simulate and paper are not available yet."
+    after_help = "simulate and paper are not available yet."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -29,6 +30,8 @@ enum Command {
     Analyze(analyze::Args),
     /// Print the Rust code `servo_model!` generates for a model (formatted).
     Codegen(codegen::Args),
+    /// Solve the inverse model for reference trajectories (CSV of DESIGN.md).
+    Solve(solve::Args),
 }
 
 /// Write `text` to `path` through a temporary file in the same directory and a rename, so a
@@ -56,6 +59,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Analyze(args) => analyze::run(&args),
         Command::Codegen(args) => codegen::run(&args),
+        Command::Solve(args) => solve::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

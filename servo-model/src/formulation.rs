@@ -81,6 +81,10 @@ pub struct Formulation {
     pub constant_jacobian: bool,
     /// For the substituted form: which coordinate each output replaced.
     pub replaced: Vec<Symbol>,
+    /// Variables of the model that are not unknowns here, as expressions in the unknowns,
+    /// the known signals and the parameters (the replaced coordinates and their velocities
+    /// of the substituted form), so a solution can be reported in the model's variables.
+    pub recovered: Vec<(Symbol, ExprId)>,
 }
 
 impl Formulation {
@@ -320,6 +324,7 @@ fn assemble(
         dwdot,
         constant_jacobian,
         replaced,
+        recovered: Vec::new(),
     })
 }
 
@@ -540,8 +545,14 @@ fn substituted(model: &mut Model) -> Result<Formulation, FormulationError> {
     unknowns.extend(&model.states);
     unknowns.extend(&model.inputs);
     let replaced = chosen.iter().map(|&k| model.coordinates[k]).collect();
+    let mut recovered: Vec<(Symbol, ExprId)> = Vec::new();
+    for &k in &chosen {
+        let (y, v) = (model.coordinates[k], model.velocities[k]);
+        recovered.push((y, map[&y]));
+        recovered.push((v, map[&v]));
+    }
     let m = model.outputs.len();
-    assemble(
+    let mut f = assemble(
         model,
         Kind::Substituted,
         unknowns,
@@ -549,7 +560,9 @@ fn substituted(model: &mut Model) -> Result<Formulation, FormulationError> {
         vec![2; m],
         residual,
         replaced,
-    )
+    )?;
+    f.recovered = recovered;
+    Ok(f)
 }
 
 /// For each output, a coordinate it is affine in, that no other output reaches, with a

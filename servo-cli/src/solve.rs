@@ -1,0 +1,408 @@
+//! `servo solve FILE --traj z=smoothstep(z0,z1,t0,tf,s) ... --dt 0.01`: the inverse model by
+//! a fixed-step integrator on the run-time tape, written as DESIGN.md's CSV.
+
+use std::collections::HashMap;
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use servo_cas::Symbol;
+use servo_model::{Formulation, Kind, Model};
+use servo_runtime::{
+    Buffers, Dae, Integrator, Method, NewtonOptions, Smoothstep, Trajectory,
+    consistent_initial_values,
+};
+
+/// Arguments of `servo solve`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The `.servo` file.
+    file: PathBuf,
+    /// Which model of the file.
+    #[arg(long)]
+    model: Option<String>,
+    /// A reference per output: `z=smoothstep(z0,z1,t0,tf,s)`.
+    #[arg(long = "traj", value_name = "OUTPUT=smoothstep(z0,z1,t0,tf,s)")]
+    trajectories: Vec<String>,
+    /// The step size.
+    #[arg(long)]
+    dt: f64,
+    /// End time (default: the latest tf of the trajectories).
+    #[arg(long = "t-end")]
+    t_end: Option<f64>,
+    /// original | projected | substituted (extended arrives with issue 8).
+    #[arg(long, default_value = "original")]
+    formulation: String,
+    /// implicit-euler | linear-implicit-euler (BDF and Radau IIA arrive with issue 5's rest).
+    #[arg(long, default_value = "implicit-euler")]
+    method: String,
+    /// Newton iterations per step.
+    #[arg(long = "newton-max-iter", default_value_t = 10)]
+    newton_max_iter: usize,
+    /// Newton tolerance (scaled update and backward-error residual).
+    #[arg(long = "newton-tol", default_value_t = 1e-10)]
+    newton_tol: f64,
+    /// Override a parameter, e.g. `--param alpha=pi/4`.
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    params: Vec<String>,
+    /// Override a structural size, e.g. `--const f=4`.
+    #[arg(long = "const", value_name = "NAME=INTEGER")]
+    consts: Vec<String>,
+    /// Write the CSV here (default: stdout).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Write an SVG plot here (not available yet).
+    #[arg(long)]
+    plot: Option<PathBuf>,
+}
+
+/// Run the command; `Err` carries the whole message for stderr.
+pub fn run(args: &Args) -> Result<(), String> {
+    if args.plot.is_some() {
+        return Err(
+            "error: `--plot` is not available yet (it arrives with the plotting work of issue 5)"
+                .into(),
+        );
+    }
+    let (mut model, overrides) = crate::analyze::load(
+        &args.file,
+        args.model.as_deref(),
+        &args.params,
+        &args.consts,
+    )?;
+    let kind = match args.formulation.as_str() {
+        "original" => Kind::Original,
+        "projected" => Kind::Projected,
+        "substituted" => Kind::Substituted,
+        "extended" => {
+            return Err("error: `--formulation extended` (index 1 by minimal extension) arrives with issue 8".into());
+        }
+        other => {
+            return Err(format!(
+                "error: unknown formulation `{other}`: expected original, projected or substituted"
+            ));
+        }
+    };
+    let method = match args.method.as_str() {
+        "implicit-euler" => Method::ImplicitEuler,
+        "linear-implicit-euler" => Method::LinearImplicitEuler,
+        "bdf2" | "bdf3" | "bdf4" | "bdf5" | "radau3" | "radau5" => {
+            return Err(format!(
+                "error: `--method {}` is not available yet (implicit-euler and linear-implicit-euler are)",
+                args.method
+            ));
+        }
+        other => {
+            return Err(format!(
+                "error: unknown method `{other}`: expected implicit-euler or linear-implicit-euler"
+            ));
+        }
+    };
+    if !(args.dt > 0.0 && args.dt.is_finite()) {
+        return Err(format!(
+            "error: `--dt {}`: the step size must be positive",
+            args.dt
+        ));
+    }
+    let trajectories = parse_trajectories(&mut model, &args.trajectories)?;
+    let t0 = trajectories
+        .iter()
+        .map(|t| t.t0)
+        .fold(f64::INFINITY, f64::min);
+    let t_end = args.t_end.unwrap_or_else(|| {
+        trajectories
+            .iter()
+            .map(|t| t.tf)
+            .fold(f64::NEG_INFINITY, f64::max)
+    });
+    if !(t_end > t0) {
+        return Err(format!(
+            "error: `--t-end {t_end}` is not after the start time {t0}"
+        ));
+    }
+    // The input is continuous only if s ≥ r (DESIGN.md, "Trajectories").
+    if let Ok(a) = servo_model::analyze(&model, &overrides)
+        && let Some(r) = &a.relative_degree
+    {
+        for ((o, tr), ri) in model.outputs.iter().zip(&trajectories).zip(r) {
+            if tr.s < *ri {
+                eprintln!(
+                    "warning: the trajectory of `{}` has s = {} below the relative degree {ri}: the computed input will not be continuous",
+                    o.name, tr.s
+                );
+            }
+        }
+    }
+    let form = servo_model::formulate(&mut model, kind).map_err(|e| {
+        format!(
+            "error: the {} formulation of `{}`: {e}",
+            kind.as_str(),
+            model.name
+        )
+    })?;
+    let mut dae = servo_model::tape::build(&mut model, &form, &overrides)
+        .map_err(|e| format!("error: {e}"))?;
+    let table = Table::new(&mut model, &form, &overrides);
+    let n = dae.dimension();
+    let mut real = vec![0.0; Buffers::real_len(n)];
+    let mut pivots = vec![0; n];
+    let options = NewtonOptions {
+        max_iterations: args.newton_max_iter.max(1),
+        tolerance: args.newton_tol,
+    };
+    let mut k = vec![0.0; dae.known_len()];
+    known(&trajectories, &form.reference_orders, t0, &mut k);
+    let mut w = vec![0.0; n];
+    let mut csv = table.header();
+    let init = consistent_initial_values(
+        &mut dae,
+        t0,
+        &k,
+        &mut w,
+        &mut Buffers {
+            real: &mut real,
+            pivots: &mut pivots,
+        },
+        options,
+    );
+    if let Err(e) = init {
+        finish(args, &csv)?;
+        return Err(format!(
+            "error: consistent initial values (static equilibrium at z_d(t0)) failed: {e}"
+        ));
+    }
+    table.row(&mut csv, t0, &w, &k, 0, 0.0);
+    let mut integrator = Integrator::new(
+        dae,
+        method,
+        options,
+        t0,
+        &w,
+        Buffers {
+            real: &mut real,
+            pivots: &mut pivots,
+        },
+    )
+    .map_err(|e| format!("error: {e}"))?;
+    let steps = ((t_end - t0) / args.dt).round() as usize;
+    let (mut worst, mut most_iterations) = (0.0f64, 0);
+    for i in 1..=steps {
+        let t = t0 + i as f64 * args.dt;
+        known(&trajectories, &form.reference_orders, t, &mut k);
+        match integrator.step(args.dt, &k) {
+            Ok(stats) => {
+                worst = worst.max(stats.residual_norm);
+                most_iterations = most_iterations.max(stats.iterations);
+                table.row(
+                    &mut csv,
+                    t,
+                    integrator.state(),
+                    &k,
+                    stats.iterations,
+                    stats.residual_norm,
+                );
+            }
+            Err(e) => {
+                finish(args, &csv)?;
+                return Err(format!(
+                    "error: the solve failed at step {i} of {steps}: {e}; the {i} rows before it were written"
+                ));
+            }
+        }
+    }
+    finish(args, &csv)?;
+    eprintln!(
+        "{} / {}: {steps} steps of {} with dt = {}; largest constraint residual {worst:.3e}; at most {most_iterations} Newton iterations per step",
+        model.name,
+        kind.as_str(),
+        args.method,
+        args.dt
+    );
+    Ok(())
+}
+
+fn finish(args: &Args, csv: &str) -> Result<(), String> {
+    match &args.out {
+        Some(p) => crate::write_atomically(p, csv),
+        None => {
+            print!("{csv}");
+            Ok(())
+        }
+    }
+}
+
+/// `k` at `t`: per output, the reference and its derivatives up to the formulation's order.
+fn known(trajectories: &[Smoothstep], orders: &[usize], t: f64, k: &mut [f64]) {
+    let mut at = 0;
+    for (tr, d) in trajectories.iter().zip(orders) {
+        tr.derivatives(t, &mut k[at..at + d + 1]);
+        at += d + 1;
+    }
+}
+
+/// One smoothstep per output, in the model's output order.
+fn parse_trajectories(model: &mut Model, specs: &[String]) -> Result<Vec<Smoothstep>, String> {
+    let mut by_name: HashMap<String, Smoothstep> = HashMap::new();
+    for spec in specs {
+        let (name, rest) = spec.split_once('=').ok_or_else(|| {
+            format!("error: `--traj {spec}`: expected OUTPUT=smoothstep(z0,z1,t0,tf,s)")
+        })?;
+        let name = name.trim();
+        if !model.outputs.iter().any(|o| o.name == name) {
+            let names: Vec<&str> = model.outputs.iter().map(|o| o.name.as_str()).collect();
+            return Err(format!(
+                "error: `--traj {spec}`: model `{}` has no output `{name}` (its outputs: {})",
+                model.name,
+                names.join(", ")
+            ));
+        }
+        let rest = rest.trim();
+        let inner = rest
+            .strip_prefix("smoothstep(")
+            .and_then(|r| r.strip_suffix(')'))
+            .ok_or_else(|| format!("error: `--traj {spec}`: expected smoothstep(z0,z1,t0,tf,s)"))?;
+        let parts: Vec<&str> = inner.split(',').map(str::trim).collect();
+        if parts.len() != 5 {
+            return Err(format!(
+                "error: `--traj {spec}`: smoothstep takes 5 arguments (z0, z1, t0, tf, s), found {}",
+                parts.len()
+            ));
+        }
+        let mut v = [0.0; 4];
+        for (slot, text) in v.iter_mut().zip(&parts[..4]) {
+            let e = servo_model::constant_value(&mut model.cas, text)
+                .map_err(|e| format!("error: `--traj {spec}`: `{text}`: {e}"))?;
+            *slot = model.cas.eval_constant(e).ok_or_else(|| {
+                format!("error: `--traj {spec}`: `{text}` is not a finite number")
+            })?;
+        }
+        let s: usize = parts[4].parse().map_err(|_| {
+            format!(
+                "error: `--traj {spec}`: s = `{}` must be a non-negative integer",
+                parts[4]
+            )
+        })?;
+        let tr = Smoothstep::new(v[0], v[1], v[2], v[3], s)
+            .map_err(|e| format!("error: `--traj {spec}`: {e}"))?;
+        if by_name.insert(name.to_owned(), tr).is_some() {
+            return Err(format!("error: two trajectories for the output `{name}`"));
+        }
+    }
+    let mut out = Vec::new();
+    for o in &model.outputs {
+        match by_name.remove(&o.name) {
+            Some(t) => out.push(t),
+            None => {
+                return Err(format!(
+                    "error: no trajectory for the output `{}`: add `--traj {}=smoothstep(z0,z1,t0,tf,s)`",
+                    o.name, o.name
+                ));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The CSV columns of DESIGN.md and how each is obtained from a solution row.
+struct Table {
+    names: Vec<String>,
+    sources: Vec<Source>,
+}
+
+enum Source {
+    Unknown(usize),
+    /// A recovered variable, evaluated from the unknowns, k and the parameters.
+    Expr(
+        servo_cas::Cas,
+        servo_cas::ExprId,
+        Vec<Symbol>,
+        Vec<Symbol>,
+        HashMap<Symbol, f64>,
+    ),
+    Missing,
+}
+
+impl Table {
+    fn new(
+        model: &mut Model,
+        form: &Formulation,
+        overrides: &HashMap<Symbol, servo_cas::ExprId>,
+    ) -> Table {
+        let values = model.parameter_values(overrides);
+        let params: HashMap<Symbol, f64> = values
+            .iter()
+            .filter_map(|(s, e)| model.cas.eval_constant(*e).map(|v| (*s, v)))
+            .collect();
+        let lambdas: Vec<Symbol> = (1..=model.constraints.len())
+            .map(|i| model.cas.symbol(&format!("lambda{i}")))
+            .collect();
+        let mut columns: Vec<Symbol> = model.coordinates.clone();
+        columns.extend(&model.velocities);
+        columns.extend(&model.states);
+        columns.extend(&model.inputs);
+        columns.extend(&lambdas);
+        let mut names = vec!["t".to_owned()];
+        let mut sources = Vec::new();
+        for c in columns {
+            names.push(model.cas.symbol_name(c).to_owned());
+            let source = if let Some(i) = form.unknowns.iter().position(|u| *u == c) {
+                Source::Unknown(i)
+            } else if let Some((_, e)) = form.recovered.iter().find(|(s, _)| *s == c) {
+                Source::Expr(
+                    model.cas.clone(),
+                    *e,
+                    form.unknowns.clone(),
+                    form.known.clone(),
+                    params.clone(),
+                )
+            } else {
+                Source::Missing
+            };
+            sources.push(source);
+        }
+        names.push("newton_iterations".into());
+        names.push("residual_norm".into());
+        Table { names, sources }
+    }
+
+    fn header(&self) -> String {
+        let mut s = self.names.join(",");
+        s.push('\n');
+        s
+    }
+
+    fn row(
+        &self,
+        out: &mut String,
+        t: f64,
+        w: &[f64],
+        k: &[f64],
+        iterations: usize,
+        residual: f64,
+    ) {
+        let _ = write!(out, "{}", number(t));
+        for s in &self.sources {
+            let v = match s {
+                Source::Unknown(i) => w[*i],
+                Source::Expr(cas, e, unknowns, known, params) => {
+                    let mut env = params.clone();
+                    env.extend(unknowns.iter().copied().zip(w.iter().copied()));
+                    env.extend(known.iter().copied().zip(k.iter().copied()));
+                    cas.eval(*e, &env).unwrap_or(f64::NAN)
+                }
+                Source::Missing => f64::NAN,
+            };
+            let _ = write!(out, ",{}", number(v));
+        }
+        let _ = writeln!(out, ",{iterations},{residual:e}");
+    }
+}
+
+/// Shortest round-trip text: plain for ordinary magnitudes, exponent form otherwise.
+fn number(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 || (1e-4..1e15).contains(&a) || !v.is_finite() {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}

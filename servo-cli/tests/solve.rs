@@ -1,0 +1,219 @@
+//! `servo solve` end to end: DESIGN.md's CSV, the seed's analytic inverse, and failures.
+
+use std::process::Command;
+
+fn servo(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_servo"))
+        .args(args)
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+        .output()
+        .expect("run servo");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn rows(csv: &str) -> (Vec<String>, Vec<Vec<f64>>) {
+    let mut lines = csv.lines();
+    let header = lines
+        .next()
+        .unwrap_or_default()
+        .split(',')
+        .map(str::to_owned)
+        .collect();
+    let data = lines
+        .map(|l| {
+            l.split(',')
+                .map(|x| x.parse::<f64>().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    (header, data)
+}
+
+/// p_4(τ) derivatives for the analytic F of Eq. 4.7: F = (m1 + m2) z̈ + (m1 m2 / k) z⁽⁴⁾ with
+/// z = 0.5 + 2 p(t/10), p(τ) = 126τ⁵ − 420τ⁶ + 540τ⁷ − 315τ⁸ + 70τ⁹ (smoothstep s = 4, by hand).
+fn exact_input(t: f64) -> f64 {
+    let c = [0.0, 0.0, 0.0, 0.0, 0.0, 126.0, -420.0, 540.0, -315.0, 70.0];
+    let tau = (t / 10.0).clamp(0.0, 1.0);
+    let deriv = |j: usize| -> f64 {
+        if !(0.0..1.0).contains(&tau) || tau == 0.0 {
+            return 0.0;
+        }
+        let mut s = 0.0;
+        for (i, ci) in c.iter().enumerate().skip(j) {
+            let falling: f64 = (0..j).map(|q| (i - q) as f64).product();
+            s += ci * falling * tau.powi((i - j) as i32);
+        }
+        2.0 * s / 10f64.powi(j as i32)
+    };
+    2.0 * deriv(2) + deriv(4) / 5.0
+}
+
+#[test]
+fn csv_columns_and_first_order_accuracy() {
+    for form in ["original", "projected", "substituted"] {
+        let (ok, out, err) = servo(&[
+            "solve",
+            "models/mass_on_car.servo",
+            "--traj",
+            "z=smoothstep(0.5,2.5,0,10,4)",
+            "--dt",
+            "0.01",
+            "--formulation",
+            form,
+        ]);
+        assert!(ok, "{form}: {err}");
+        let (header, data) = rows(&out);
+        assert_eq!(
+            header,
+            [
+                "t",
+                "x1",
+                "s1",
+                "der(x1)",
+                "der(s1)",
+                "F",
+                "newton_iterations",
+                "residual_norm"
+            ],
+            "{form}"
+        );
+        assert_eq!(data.len(), 1001, "{form}: t0 plus 1000 steps");
+        // First row: the static equilibrium at z_d(0) = 0.5.
+        assert_eq!(&data[0][..6], &[0.0, 0.5, 0.0, 0.0, 0.0, 0.0], "{form}");
+        let e_max = data
+            .iter()
+            .map(|r| (r[5] - exact_input(r[0])).abs())
+            .fold(0.0, f64::max);
+        // Implicit Euler at dt = 0.01: e_max of order 1e-3 (the discretization error).
+        assert!(e_max < 4e-3, "{form}: e_max {e_max}");
+        assert!(
+            data.iter().all(|r| r[6] >= 1.0 || r[0] == 0.0),
+            "{form}: at least one Newton update per step"
+        );
+    }
+}
+
+#[test]
+fn failures_are_clear_and_keep_the_rows() {
+    let dir = std::env::temp_dir().join(format!("servo-solve-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // The input loses its grip at x = 1 (B = 1 - x): the Newton matrix becomes singular there.
+    let model = dir.join("grip.servo");
+    std::fs::write(
+        &model,
+        "model Grip {\n  coordinates { x }\n  inputs { F }\n  kinetic_energy = der(x)^2/2;\n  generalized_forces { x = (1 - x)*F }\n  outputs { z = x }\n}\n",
+    )
+    .unwrap();
+    let csv = dir.join("run.csv");
+    let (ok, _, err) = servo(&[
+        "solve",
+        model.to_str().unwrap(),
+        "--traj",
+        "z=smoothstep(0,2,0,1,2)",
+        "--dt",
+        "0.01",
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(!ok);
+    assert!(err.contains("failed at step"), "{err}");
+    let written = std::fs::read_to_string(&csv).unwrap();
+    let (_, data) = rows(&written);
+    assert!(
+        data.len() > 10 && data.len() < 101,
+        "rows before the failure: {}",
+        data.len()
+    );
+    assert!(
+        data.last().unwrap()[1] < 1.0,
+        "the last row is before the singular point"
+    );
+    // Bad invocations.
+    for (args, expected) in [
+        (
+            vec!["solve", "models/mass_on_car.servo", "--dt", "0.01"],
+            "no trajectory for the output `z`",
+        ),
+        (
+            vec![
+                "solve",
+                "models/mass_on_car.servo",
+                "--traj",
+                "y=smoothstep(0,1,0,1,4)",
+                "--dt",
+                "0.01",
+            ],
+            "has no output `y`",
+        ),
+        (
+            vec![
+                "solve",
+                "models/mass_on_car.servo",
+                "--traj",
+                "z=smoothstep(0,1,1,0,4)",
+                "--dt",
+                "0.01",
+            ],
+            "tf > t0",
+        ),
+        (
+            vec![
+                "solve",
+                "models/mass_on_car.servo",
+                "--traj",
+                "z=step(0,1)",
+                "--dt",
+                "0.01",
+            ],
+            "expected smoothstep",
+        ),
+        (
+            vec![
+                "solve",
+                "models/mass_on_car.servo",
+                "--traj",
+                "z=smoothstep(0,1,0,1,4)",
+                "--dt",
+                "0",
+            ],
+            "must be positive",
+        ),
+        (
+            vec![
+                "solve",
+                "models/mass_on_car.servo",
+                "--traj",
+                "z=smoothstep(0,1,0,1,4)",
+                "--dt",
+                "0.1",
+                "--method",
+                "rk4",
+            ],
+            "unknown method",
+        ),
+        (
+            vec![
+                "solve",
+                "models/crane.servo",
+                "--traj",
+                "zx=smoothstep(0,1,0,1,4)",
+                "--traj",
+                "zy=smoothstep(-1,-1,0,1,4)",
+                "--dt",
+                "0.1",
+                "--formulation",
+                "projected",
+            ],
+            "not applicable",
+        ),
+    ] {
+        let (ok, _, err) = servo(&args);
+        assert!(!ok, "{args:?} should fail");
+        assert!(err.contains(expected), "{args:?}: {err}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
