@@ -114,7 +114,7 @@ pub fn run(args: &Args) -> Result<(), String> {
             .map(|t| t.tf)
             .fold(f64::NEG_INFINITY, f64::max)
     });
-    if !(t_end > t0) {
+    if t_end.is_nan() || t_end <= t0 {
         return Err(format!(
             "error: `--t-end {t_end}` is not after the start time {t0}"
         ));
@@ -311,14 +311,17 @@ struct Table {
 enum Source {
     Unknown(usize),
     /// A recovered variable, evaluated from the unknowns, k and the parameters.
-    Expr(
-        servo_cas::Cas,
-        servo_cas::ExprId,
-        Vec<Symbol>,
-        Vec<Symbol>,
-        HashMap<Symbol, f64>,
-    ),
+    Expr(Box<Recovered>),
     Missing,
+}
+
+/// An expression with what it needs to be evaluated.
+struct Recovered {
+    cas: servo_cas::Cas,
+    expr: servo_cas::ExprId,
+    unknowns: Vec<Symbol>,
+    known: Vec<Symbol>,
+    params: HashMap<Symbol, f64>,
 }
 
 impl Table {
@@ -347,13 +350,13 @@ impl Table {
             let source = if let Some(i) = form.unknowns.iter().position(|u| *u == c) {
                 Source::Unknown(i)
             } else if let Some((_, e)) = form.recovered.iter().find(|(s, _)| *s == c) {
-                Source::Expr(
-                    model.cas.clone(),
-                    *e,
-                    form.unknowns.clone(),
-                    form.known.clone(),
-                    params.clone(),
-                )
+                Source::Expr(Box::new(Recovered {
+                    cas: model.cas.clone(),
+                    expr: *e,
+                    unknowns: form.unknowns.clone(),
+                    known: form.known.clone(),
+                    params: params.clone(),
+                }))
             } else {
                 Source::Missing
             };
@@ -383,11 +386,11 @@ impl Table {
         for s in &self.sources {
             let v = match s {
                 Source::Unknown(i) => w[*i],
-                Source::Expr(cas, e, unknowns, known, params) => {
-                    let mut env = params.clone();
-                    env.extend(unknowns.iter().copied().zip(w.iter().copied()));
-                    env.extend(known.iter().copied().zip(k.iter().copied()));
-                    cas.eval(*e, &env).unwrap_or(f64::NAN)
+                Source::Expr(r) => {
+                    let mut env = r.params.clone();
+                    env.extend(r.unknowns.iter().copied().zip(w.iter().copied()));
+                    env.extend(r.known.iter().copied().zip(k.iter().copied()));
+                    r.cas.eval(r.expr, &env).unwrap_or(f64::NAN)
                 }
                 Source::Missing => f64::NAN,
             };
