@@ -9,8 +9,15 @@ use std::time::Instant;
 
 fn main() {
     let sizes: Vec<usize> = {
-        let args: Vec<usize> = std::env::args().skip(1).filter_map(|a| a.parse().ok()).collect();
-        if args.is_empty() { vec![2, 4, 8, 16] } else { args }
+        let args: Vec<usize> = std::env::args()
+            .skip(1)
+            .filter_map(|a| a.parse().ok())
+            .collect();
+        if args.is_empty() {
+            vec![2, 4, 8, 16]
+        } else {
+            args
+        }
     };
     let template = include_str!("../../models/chain.servo");
     for f in sizes {

@@ -1,0 +1,55 @@
+//! A step never allocates: a counting global allocator over 1000 implicit-Euler steps of a
+//! generated model (buffers on the stack).
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use models::Chain;
+use servo_runtime::{Buffers, Integrator, Method, NewtonOptions, Smoothstep, Trajectory};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn thousand_steps_allocate_nothing() {
+    const N: usize = 5;
+    let mut real = [0.0; Buffers::real_len(N)];
+    let mut pivots = [0usize; N];
+    let traj = Smoothstep::new(0.0, 2.0, 0.0, 15.0, 4).unwrap();
+    let w0 = [0.0; N];
+    let mut it = Integrator::new(
+        Chain::default().original(),
+        Method::ImplicitEuler,
+        NewtonOptions::default(),
+        0.0,
+        &w0,
+        Buffers {
+            real: &mut real,
+            pivots: &mut pivots,
+        },
+    )
+    .unwrap();
+    let mut k = [0.0; 1];
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    for i in 1..=1000 {
+        traj.derivatives(i as f64 * 0.01, &mut k);
+        it.step(0.01, &k).unwrap();
+    }
+    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    assert_eq!(after - before, 0, "allocations during 1000 steps");
+    assert!(it.state()[0] > 0.0);
+}
