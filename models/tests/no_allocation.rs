@@ -27,8 +27,8 @@ static GLOBAL: Counting = Counting;
 #[test]
 fn thousand_steps_allocate_nothing() {
     const N: usize = 5;
-    let mut real = [0.0; Buffers::real_len(N)];
-    let mut pivots = [0usize; N];
+    let mut real = [0.0; Buffers::real_len(N, 1)];
+    let mut pivots = [0usize; Buffers::pivots_len(N)];
     let traj = Smoothstep::new(0.0, 2.0, 0.0, 15.0, 4).unwrap();
     let w0 = [0.0; N];
     let mut it = Integrator::new(

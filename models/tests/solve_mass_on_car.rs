@@ -13,8 +13,8 @@ use servo_runtime::{
 fn e_max<D: Dae>(mut dae: D, order: usize, u: usize, dt: f64) -> f64 {
     let traj = Smoothstep::new(0.5, 2.5, 0.0, 10.0, 4).unwrap();
     let n = dae.dimension();
-    let mut real = vec![0.0; Buffers::real_len(n)];
-    let mut piv = vec![0; n];
+    let mut real = vec![0.0; Buffers::real_len(n, order + 1)];
+    let mut piv = vec![0; Buffers::pivots_len(n)];
     let mut k = vec![0.0; order + 1];
     traj.derivatives(0.0, &mut k);
     let mut w = vec![0.0; n];

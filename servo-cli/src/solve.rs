@@ -32,7 +32,7 @@ pub struct Args {
     /// original | projected | substituted (extended arrives with issue 8).
     #[arg(long, default_value = "original")]
     formulation: String,
-    /// implicit-euler | linear-implicit-euler (BDF and Radau IIA arrive with issue 5's rest).
+    /// implicit-euler | linear-implicit-euler | bdf2 … bdf5 | radau3 | radau5.
     #[arg(long, default_value = "implicit-euler")]
     method: String,
     /// Newton iterations per step.
@@ -82,21 +82,12 @@ pub fn run(args: &Args) -> Result<(), String> {
             ));
         }
     };
-    let method = match args.method.as_str() {
-        "implicit-euler" => Method::ImplicitEuler,
-        "linear-implicit-euler" => Method::LinearImplicitEuler,
-        "bdf2" | "bdf3" | "bdf4" | "bdf5" | "radau3" | "radau5" => {
-            return Err(format!(
-                "error: `--method {}` is not available yet (implicit-euler and linear-implicit-euler are)",
-                args.method
-            ));
-        }
-        other => {
-            return Err(format!(
-                "error: unknown method `{other}`: expected implicit-euler or linear-implicit-euler"
-            ));
-        }
-    };
+    let method = Method::from_name(&args.method).ok_or_else(|| {
+        format!(
+            "error: unknown method `{}`: expected implicit-euler, linear-implicit-euler, bdf2, bdf3, bdf4, bdf5, radau3 or radau5",
+            args.method
+        )
+    })?;
     if !(args.dt > 0.0 && args.dt.is_finite()) {
         return Err(format!(
             "error: `--dt {}`: the step size must be positive",
@@ -143,8 +134,8 @@ pub fn run(args: &Args) -> Result<(), String> {
         .map_err(|e| format!("error: {e}"))?;
     let table = Table::new(&mut model, &form, &overrides);
     let n = dae.dimension();
-    let mut real = vec![0.0; Buffers::real_len(n)];
-    let mut pivots = vec![0; n];
+    let mut real = vec![0.0; Buffers::real_len(n, dae.known_len())];
+    let mut pivots = vec![0; Buffers::pivots_len(n)];
     let options = NewtonOptions {
         max_iterations: args.newton_max_iter.max(1),
         tolerance: args.newton_tol,
@@ -187,8 +178,11 @@ pub fn run(args: &Args) -> Result<(), String> {
     let (mut worst, mut most_iterations) = (0.0f64, 0);
     for i in 1..=steps {
         let t = t0 + i as f64 * args.dt;
+        let orders = &form.reference_orders;
+        let stepped =
+            integrator.step_with(args.dt, |tk, out| known(&trajectories, orders, tk, out));
         known(&trajectories, &form.reference_orders, t, &mut k);
-        match integrator.step(args.dt, &k) {
+        match stepped {
             Ok(stats) => {
                 worst = worst.max(stats.residual_norm);
                 most_iterations = most_iterations.max(stats.iterations);
