@@ -22,7 +22,15 @@ pub fn expand(input: TokenStream) -> TokenStream {
 fn file_argument(input: &TokenStream) -> Option<Result<(String, Span), (String, Span)>> {
     let toks: Vec<TokenTree> = input.clone().into_iter().collect();
     match toks.as_slice() {
-        [TokenTree::Ident(i), rest @ ..] if i == "file" => match rest {
+                [TokenTree::Ident(i), rest @ ..] if i == "file" => match rest {
+            [TokenTree::Punct(eq), other] if eq.as_char() == '=' && !matches!(other, TokenTree::Literal(_)) => Some(Err((
+                "expected a string literal: `servo_model!(file = \"models/name.servo\")`".into(),
+                other.span(),
+            ))),
+            [TokenTree::Punct(eq), TokenTree::Literal(_), extra, ..] if eq.as_char() == '=' => Some(Err((
+                "unexpected tokens after the file name: write `servo_model!(file = \"path.servo\")`".into(),
+                extra.span(),
+            ))),
             [TokenTree::Punct(eq), TokenTree::Literal(lit)] if eq.as_char() == '=' => {
                 let text = lit.to_string();
                 if text.len() >= 2 && text.starts_with('"') && text.ends_with('"') {
@@ -53,8 +61,27 @@ fn expand_file(path: &str, span: Span) -> TokenStream {
     let shown = full.display().to_string();
     let models = match crate::compile_source(&src, &HashMap::new()) {
         Ok(m) => m,
-        // Spans inside the file do not exist in this compilation: report file:line:column.
-        Err(d) => return error_at(span, d.render(path, &src).trim_end()),
+        Err(_) => {
+            // Inside a proc macro, tokens parsed from a string get the call site's span, so the
+            // positions in the file are lost. Parse again with proc-macro2's own tokenizer,
+            // which records lines and columns, and report file:line:column.
+            proc_macro2::fallback::force();
+            let again = crate::compile_source(&src, &HashMap::new());
+            proc_macro2::fallback::unforce();
+            let message = match again {
+                Err(d) => d
+                    .iter()
+                    .map(|e| {
+                        let (line, column) = e.line_column();
+                        let text = src.lines().nth(line.saturating_sub(1)).unwrap_or("");
+                        format!("{path}:{line}:{column}: {}\n  | {text}", e.message)
+                    })
+                    .collect::<Vec<_>>()
+                    .join("\n"),
+                Ok(_) => "the model file has errors".to_owned(),
+            };
+            return error_at(span, &message);
+        }
     };
     let mut out = quote! {
         // Rebuild when the model file changes.

@@ -129,6 +129,11 @@ fn constant(cas: &mut Cas, e: &Expr, diags: &mut Diagnostics) -> Option<ExprId> 
     Some(v)
 }
 
+/// "1 entry", "2 entries".
+fn count(n: usize, one: &str, many: &str) -> String {
+    format!("{n} {}", if n == 1 { one } else { many })
+}
+
 fn binary(cas: &mut Cas, op: BinOp, a: ExprId, b: ExprId) -> ExprId {
     match op {
         BinOp::Add => cas.add2(a, b),
@@ -1112,8 +1117,8 @@ impl<'a> Lowerer<'a> {
                 self.error(
                     *keyword,
                     format!(
-                        "`forces` has {} entries, expected {n} (one per coordinate)",
-                        fs.len()
+                        "`forces` has {}, expected {n} (one per coordinate)",
+                        count(fs.len(), "entry", "entries")
                     ),
                 );
             }
@@ -1171,9 +1176,9 @@ impl<'a> Lowerer<'a> {
                 self.error(
                     r.span,
                     format!(
-                        "row {} of `{what}` has {} entries, expected {cols} (one per {col_what})",
+                        "row {} of `{what}` has {}, expected {cols} (one per {col_what})",
                         i + 1,
-                        r.entries.len()
+                        count(r.entries.len(), "entry", "entries")
                     ),
                 );
                 ok = false;

@@ -1,5 +1,17 @@
-//! tests: cross-crate integration tests for servo: reproduction of the seed paper's results,
-//! insta snapshots of generated Jacobians, and trybuild compile-fail cases for every DSL error
-//! class.
+//! tests: cross-crate integration tests for servo.
 //!
-//! Not implemented yet: see issues 4-6. This crate currently contains no tests.
+//! This library is empty on purpose; the crate holds test targets only:
+//!
+//! - `tests/ui.rs`: the trybuild compile-fail suite of `servo_model!`, one case per DSL error
+//!   class of DESIGN.md ("The DSL") and more, grouped by topic in `tests/ui/<topic>/<case>.rs`
+//!   with the expected compiler output in `<case>.stderr` (the message and the caret under the
+//!   offending token). Regenerate with `TRYBUILD=overwrite cargo test -p tests --test ui` and
+//!   read every changed `.stderr`. Model files loaded with `file = "..."` live next to their
+//!   case (`tests/ui/file/*.servo`) and are mirrored into trybuild's generated crate, whose
+//!   `CARGO_MANIFEST_DIR` is what the macro resolves the path against.
+//!
+//! Its one normal dependency, `servo-link-check` with `workspace-build`, is not for the tests:
+//! it keeps workspace-wide builds compiling (see link-check/src/lib.rs).
+//!
+//! Still to come: reproduction of the seed paper's results and insta snapshots of generated
+//! Jacobians.

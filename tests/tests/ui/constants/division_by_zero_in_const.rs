@@ -1,0 +1,12 @@
+fn main() {}
+
+servo_derive::servo_model! {
+    model M {
+        const f = 4 / 0;
+        coordinates { x }
+        inputs { F }
+        kinetic_energy = der(x)^2 / 2;
+        generalized_forces { x = F }
+        outputs { z = x }
+    }
+}

@@ -1,0 +1,12 @@
+fn main() {}
+
+servo_derive::servo_model! {
+    model M {
+        coordinates { x }
+        inputs { F }
+        kinetic_energy = der(x)^2 / 2;
+        potential_energy = x^2 / 0;
+        generalized_forces { x = F }
+        outputs { z = x }
+    }
+}

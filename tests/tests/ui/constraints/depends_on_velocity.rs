@@ -1,0 +1,12 @@
+fn main() {}
+
+servo_derive::servo_model! {
+    model M {
+        coordinates { x1, x2 }
+        inputs { F }
+        kinetic_energy = der(x1)^2 / 2 + der(x2)^2 / 2;
+        generalized_forces { x1 = F }
+        constraints { x1 - der(x2) }
+        outputs { z = x2 }
+    }
+}

@@ -1,0 +1,3 @@
+fn main() {}
+
+servo_derive::servo_model!(file = "chain.servo", extra);

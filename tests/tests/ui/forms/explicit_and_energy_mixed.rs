@@ -1,0 +1,13 @@
+fn main() {}
+
+servo_derive::servo_model! {
+    model M {
+        coordinates { x }
+        inputs { F }
+        mass_matrix { [1] }
+        forces { -x }
+        input_matrix { [1] }
+        potential_energy = x^2 / 2;
+        outputs { z = x }
+    }
+}

@@ -1,0 +1,7 @@
+fn main() {}
+
+servo_derive::servo_model! {
+    modl M {
+        coordinates { x }
+    }
+}
