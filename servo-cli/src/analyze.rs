@@ -34,13 +34,14 @@ pub fn run(args: &Args) -> Result<(), String> {
         &args.params,
         &args.consts,
     )?;
-    let analysis = servo_model::analyze(&model, &overrides).map_err(|e| {
+    let mut analysis = servo_model::analyze(&model, &overrides).map_err(|e| {
         format!(
             "error: {}: cannot analyse model `{}`: {e}",
             args.file.display(),
             model.name
         )
     })?;
+    servo_model::add_symbolic_transfer_function(&mut analysis, &model);
     if args.json {
         let text = serde_json::to_string_pretty(&to_json(&analysis))
             .map_err(|e| format!("error: cannot write JSON: {e}"))?;

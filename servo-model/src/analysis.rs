@@ -983,7 +983,16 @@ pub fn transfer_function(
     Ok((m, tf))
 }
 
-use self::transfer_function as transfer_function_of;
+/// Fill [`Analysis::transfer_function_symbolic`] for a linear SISO model (G(s) with every
+/// parameter symbolic, Eq. 3.13); left `None` otherwise.
+pub fn add_symbolic_transfer_function(analysis: &mut Analysis, model: &Model) {
+    if model.outputs.len() != 1 {
+        return;
+    }
+    if let Ok((mut m, tf)) = transfer_function(model, &HashMap::new()) {
+        analysis.transfer_function_symbolic = Some(tf.display(&mut m.cas));
+    }
+}
 
 /// Roots of `Σ c_k s^k` by the eigenvalues of the companion matrix, sorted.
 fn polynomial_roots(coeffs: &[f64]) -> Vec<[f64; 2]> {
@@ -1152,14 +1161,9 @@ pub fn analyze(
         )
     };
     let transfer_function = (outputs == 1).then(|| tf.display(&mut m.cas));
-    let transfer_function_symbolic = if outputs == 1 {
-        match transfer_function_of(model, &HashMap::new()) {
-            Ok((mut sm, stf)) => Some(stf.display(&mut sm.cas)),
-            Err(_) => None,
-        }
-    } else {
-        None
-    };
+    // The symbolic G(s) is a determinant over every parameter: costly for large models, so
+    // it is added on request (`add_symbolic_transfer_function`), not here.
+    let transfer_function_symbolic = None;
     let mut equilibrium_named = Vec::new();
     for (s, v) in eq.symbols.iter().zip(&eq.values) {
         equilibrium_named.push((m.cas.symbol_name(*s).to_owned(), *v));

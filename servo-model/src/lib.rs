@@ -20,7 +20,8 @@ pub mod report;
 pub mod tape;
 
 pub use analysis::{
-    Analysis, AnalysisError, Realization, analyze, coupling_matrix, transfer_function,
+    Analysis, AnalysisError, Realization, add_symbolic_transfer_function, analyze, coupling_matrix,
+    transfer_function,
 };
 pub use diagnostic::{Diagnostic, Diagnostics};
 pub use emit::{EmitError, codegen_source, emit_model};
