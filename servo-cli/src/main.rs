@@ -5,6 +5,8 @@
 
 mod analyze;
 mod codegen;
+mod forward;
+mod simulate;
 mod solve;
 
 use std::process::ExitCode;
@@ -17,7 +19,7 @@ use clap::{Parser, Subcommand};
     name = "servo",
     version,
     about,
-    after_help = "simulate and paper are not available yet."
+    after_help = "paper is not available yet."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -32,6 +34,8 @@ enum Command {
     Codegen(codegen::Args),
     /// Solve the inverse model for reference trajectories (CSV of DESIGN.md).
     Solve(solve::Args),
+    /// Simulate the forward model under a CSV of inputs (the check of a solve).
+    Simulate(simulate::Args),
 }
 
 /// Write `text` to `path` through a temporary file in the same directory and a rename, so a
@@ -60,6 +64,7 @@ fn main() -> ExitCode {
         Command::Analyze(args) => analyze::run(&args),
         Command::Codegen(args) => codegen::run(&args),
         Command::Solve(args) => solve::run(&args),
+        Command::Simulate(args) => simulate::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -53,6 +53,9 @@ pub struct Args {
     /// Write an SVG plot here (not available yet).
     #[arg(long)]
     plot: Option<PathBuf>,
+    /// Skip the forward simulation of the computed input.
+    #[arg(long = "no-verify")]
+    no_verify: bool,
 }
 
 /// Run the command; `Err` carries the whole message for stderr.
@@ -204,6 +207,9 @@ pub fn run(args: &Args) -> Result<(), String> {
         }
     }
     finish(args, &csv)?;
+    if !args.no_verify {
+        verify(&mut model, &overrides, &csv, &trajectories)?;
+    }
     eprintln!(
         "{} / {}: {steps} steps of {} with dt = {}; largest constraint residual {worst:.3e}; at most {most_iterations} Newton iterations per step",
         model.name,
@@ -402,4 +408,51 @@ fn number(v: f64) -> String {
     } else {
         format!("{v:e}")
     }
+}
+
+/// Feed the computed input into the forward model and report how closely the outputs
+/// follow z_d (seed Sect. 3.3: a DAE solver may return a wrong solution without notice).
+fn verify(
+    model: &mut Model,
+    overrides: &HashMap<Symbol, servo_cas::ExprId>,
+    csv: &str,
+    trajectories: &[Smoothstep],
+) -> Result<(), String> {
+    let table = crate::simulate::Csv::parse(csv, "the solution")?;
+    let t = table.column("t").unwrap_or(0);
+    let mut icols = Vec::new();
+    for u in model.names(&model.inputs) {
+        match table.column(&u) {
+            Some(c) => icols.push(c),
+            None => return Ok(()),
+        }
+    }
+    let times: Vec<f64> = table.rows.iter().map(|r| r[t]).collect();
+    let inputs: Vec<Vec<f64>> = table
+        .rows
+        .iter()
+        .map(|r| icols.iter().map(|c| r[*c]).collect())
+        .collect();
+    let initial: HashMap<String, f64> = table
+        .header
+        .iter()
+        .cloned()
+        .zip(table.rows[0].iter().copied())
+        .collect();
+    let (sim, error) = crate::forward::simulate(model, overrides, &times, &inputs, &initial, 4);
+    let mut worst: f64 = 0.0;
+    let mut zd = [0.0];
+    for (tk, _, z) in &sim.rows {
+        for (zi, tr) in z.iter().zip(trajectories) {
+            tr.derivatives(*tk, &mut zd);
+            worst = worst.max((zi - zd[0]).abs());
+        }
+    }
+    match error {
+        Some(e) => eprintln!("verification: {e} (tracking error up to there {worst:.3e})"),
+        None => eprintln!(
+            "verification: the forward simulation of the computed input tracks z_d within {worst:.3e} (max over the samples)"
+        ),
+    }
+    Ok(())
 }

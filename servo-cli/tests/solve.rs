@@ -217,3 +217,57 @@ fn failures_are_clear_and_keep_the_rows() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The computed input, fed into the forward model, reproduces z_d (the solve's own check and
+/// `servo simulate` on its CSV).
+#[test]
+fn verification_by_forward_simulation() {
+    let dir = std::env::temp_dir().join(format!("servo-verify-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let run = dir.join("run.csv");
+    let sim = dir.join("sim.csv");
+    let (ok, _, err) = servo(&[
+        "solve",
+        "models/mass_on_car.servo",
+        "--traj",
+        "z=smoothstep(0.5,2.5,0,10,4)",
+        "--dt",
+        "0.01",
+        "--formulation",
+        "substituted",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let line = err
+        .lines()
+        .find(|l| l.starts_with("verification:"))
+        .expect("a verification line");
+    let value: f64 = line
+        .rsplit("within ")
+        .next()
+        .unwrap()
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    // Implicit Euler's input error at dt = 0.01 is about 6e-4 N; the output it produces
+    // tracks z_d to well under a millimetre.
+    assert!(value < 1e-3, "{line}");
+    let (ok, _, err) = servo(&[
+        "simulate",
+        "models/mass_on_car.servo",
+        "--inputs",
+        run.to_str().unwrap(),
+        "--out",
+        sim.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let (header, data) = rows(&std::fs::read_to_string(&sim).unwrap());
+    assert_eq!(header, ["t", "x1", "s1", "der(x1)", "der(s1)", "z"]);
+    assert_eq!(data.len(), 1001);
+    let last = data.last().unwrap();
+    assert!((last[5] - 2.5).abs() < 1e-3, "z at the end: {}", last[5]);
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -12,6 +12,7 @@ pub mod dae;
 pub mod integrator;
 pub mod linalg;
 pub mod math;
+pub mod sampled;
 #[cfg(feature = "std")]
 pub mod tape;
 pub mod trajectory;
@@ -21,4 +22,5 @@ pub use dae::{Dae, FormulationKind, Sparsity};
 pub use integrator::{
     Buffers, Integrator, Method, NewtonOptions, SolveError, StepStats, consistent_initial_values,
 };
+pub use sampled::Sampled;
 pub use trajectory::{Smoothstep, Trajectory, TrajectoryError};

@@ -1,0 +1,116 @@
+//! Forward simulation of a model under sampled inputs (linear interpolation, 3-stage Radau
+//! IIA with substeps): the verification of an inverse-model solution, and `servo simulate`.
+
+use std::collections::HashMap;
+
+use servo_cas::{ExprId, Symbol};
+use servo_model::{Kind, Model};
+use servo_runtime::{Buffers, Dae, Integrator, Method, NewtonOptions, Sampled};
+
+/// The simulated trajectory at the sample times.
+pub struct Simulation {
+    /// Names of the forward unknowns (coordinates, velocities, multipliers, states).
+    pub unknown_names: Vec<String>,
+    /// Output names.
+    pub output_names: Vec<String>,
+    /// Per sample: time, unknowns, outputs.
+    pub rows: Vec<(f64, Vec<f64>, Vec<f64>)>,
+}
+
+/// Simulate `model` (parameters `overrides`) from `initial` (values of the forward
+/// unknowns, by name; missing ones start at 0) under `inputs` sampled at `times`
+/// (`inputs[i]` holds every input at `times[i]`), with `substeps` Radau IIA steps per sample
+/// interval. Stops at the first failed step, returning what was computed and the error.
+pub fn simulate(
+    model: &mut Model,
+    overrides: &HashMap<Symbol, ExprId>,
+    times: &[f64],
+    inputs: &[Vec<f64>],
+    initial: &HashMap<String, f64>,
+    substeps: usize,
+) -> (Simulation, Option<String>) {
+    let form = match servo_model::formulate(model, Kind::Forward) {
+        Ok(f) => f,
+        Err(e) => return (empty(), Some(format!("the forward model: {e}"))),
+    };
+    let dae = match servo_model::tape::build(model, &form, overrides) {
+        Ok(d) => d,
+        Err(e) => return (empty(), Some(e.to_string())),
+    };
+    let values = model.parameter_values(overrides);
+    let params: HashMap<Symbol, f64> = values
+        .iter()
+        .filter_map(|(s, e)| model.cas.eval_constant(*e).map(|v| (*s, v)))
+        .collect();
+    let unknown_names = model.names(&form.unknowns);
+    let output_names: Vec<String> = model.outputs.iter().map(|o| o.name.clone()).collect();
+    let outputs_at = |w: &[f64]| -> Vec<f64> {
+        let mut env = params.clone();
+        env.extend(form.unknowns.iter().copied().zip(w.iter().copied()));
+        model
+            .outputs
+            .iter()
+            .map(|o| model.cas.eval(o.expr, &env).unwrap_or(f64::NAN))
+            .collect()
+    };
+    let m = model.inputs.len();
+    let flat: Vec<f64> = inputs.iter().flatten().copied().collect();
+    let Some(signal) = Sampled::new(times, &flat, m) else {
+        return (
+            empty(),
+            Some("the input samples must have strictly increasing times".into()),
+        );
+    };
+    let n = dae.dimension();
+    let w0: Vec<f64> = unknown_names
+        .iter()
+        .map(|u| initial.get(u).copied().unwrap_or(0.0))
+        .collect();
+    let mut sim = Simulation {
+        unknown_names,
+        output_names,
+        rows: Vec::new(),
+    };
+    let z0 = outputs_at(&w0);
+    sim.rows.push((times[0], w0.clone(), z0));
+    let mut real = vec![0.0; Buffers::real_len(n, dae.known_len())];
+    let mut pivots = vec![0; Buffers::pivots_len(n)];
+    let options = NewtonOptions {
+        max_iterations: 20,
+        tolerance: 1e-12,
+    };
+    let mut it = match Integrator::new(
+        dae,
+        Method::RadauIIA(3),
+        options,
+        times[0],
+        &w0,
+        Buffers {
+            real: &mut real,
+            pivots: &mut pivots,
+        },
+    ) {
+        Ok(i) => i,
+        Err(e) => return (sim, Some(e.to_string())),
+    };
+    for i in 1..times.len() {
+        let h = (times[i] - times[i - 1]) / substeps as f64;
+        for _ in 0..substeps {
+            if let Err(e) = it.step_with(h, |t, out| signal.at(t, out)) {
+                return (sim, Some(format!("forward simulation, sample {i}: {e}")));
+            }
+        }
+        let w = it.state().to_vec();
+        let z = outputs_at(&w);
+        sim.rows.push((times[i], w, z));
+    }
+    (sim, None)
+}
+
+fn empty() -> Simulation {
+    Simulation {
+        unknown_names: Vec::new(),
+        output_names: Vec::new(),
+        rows: Vec::new(),
+    }
+}

@@ -1,0 +1,160 @@
+//! `servo simulate FILE --inputs run.csv [--out sim.csv]`: the forward model under the input
+//! columns of a solve's CSV (linear interpolation), from its first row's state. Prints how
+//! closely the outputs follow the solve's outputs (the forward check).
+
+use std::collections::HashMap;
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+/// Arguments of `servo simulate`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The `.servo` file.
+    file: PathBuf,
+    /// Which model of the file.
+    #[arg(long)]
+    model: Option<String>,
+    /// A CSV with a `t` column and one column per input (e.g. `servo solve --out`).
+    #[arg(long)]
+    inputs: PathBuf,
+    /// Radau IIA steps per sample interval.
+    #[arg(long, default_value_t = 4)]
+    substeps: usize,
+    /// Override a parameter.
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    params: Vec<String>,
+    /// Override a structural size.
+    #[arg(long = "const", value_name = "NAME=INTEGER")]
+    consts: Vec<String>,
+    /// Write the simulated CSV here (default: stdout).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Write an SVG plot here (not available yet).
+    #[arg(long)]
+    plot: Option<PathBuf>,
+}
+
+/// A CSV table: header and numeric rows.
+pub struct Csv {
+    /// Column names.
+    pub header: Vec<String>,
+    /// Rows.
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl Csv {
+    /// Parse; every field must be a number.
+    pub fn parse(text: &str, shown: &str) -> Result<Csv, String> {
+        let mut lines = text.lines();
+        let header: Vec<String> = lines
+            .next()
+            .ok_or_else(|| format!("error: {shown} is empty"))?
+            .split(',')
+            .map(|s| s.trim().to_owned())
+            .collect();
+        let mut rows = Vec::new();
+        for (i, line) in lines.enumerate() {
+            if line.trim().is_empty() {
+                continue;
+            }
+            let row: Result<Vec<f64>, _> =
+                line.split(',').map(|x| x.trim().parse::<f64>()).collect();
+            let row = row.map_err(|_| format!("error: {shown}:{}: not a row of numbers", i + 2))?;
+            if row.len() != header.len() {
+                return Err(format!(
+                    "error: {shown}:{}: {} fields for {} columns",
+                    i + 2,
+                    row.len(),
+                    header.len()
+                ));
+            }
+            rows.push(row);
+        }
+        Ok(Csv { header, rows })
+    }
+
+    /// The column named `name`.
+    pub fn column(&self, name: &str) -> Option<usize> {
+        self.header.iter().position(|h| h == name)
+    }
+}
+
+/// Run the command.
+pub fn run(args: &Args) -> Result<(), String> {
+    if args.plot.is_some() {
+        return Err("error: `--plot` is not available yet".into());
+    }
+    let (mut model, overrides) = crate::analyze::load(
+        &args.file,
+        args.model.as_deref(),
+        &args.params,
+        &args.consts,
+    )?;
+    let shown = args.inputs.display().to_string();
+    let text = std::fs::read_to_string(&args.inputs)
+        .map_err(|e| format!("error: cannot read {shown}: {e}"))?;
+    let csv = Csv::parse(&text, &shown)?;
+    let tcol = csv
+        .column("t")
+        .ok_or_else(|| format!("error: {shown} has no `t` column"))?;
+    let mut icols = Vec::new();
+    for u in model.names(&model.inputs) {
+        icols.push(
+            csv.column(&u)
+                .ok_or_else(|| format!("error: {shown} has no column for the input `{u}`"))?,
+        );
+    }
+    if csv.rows.len() < 2 {
+        return Err(format!("error: {shown} needs at least two rows"));
+    }
+    let times: Vec<f64> = csv.rows.iter().map(|r| r[tcol]).collect();
+    let inputs: Vec<Vec<f64>> = csv
+        .rows
+        .iter()
+        .map(|r| icols.iter().map(|c| r[*c]).collect())
+        .collect();
+    let initial: HashMap<String, f64> = csv
+        .header
+        .iter()
+        .cloned()
+        .zip(csv.rows[0].iter().copied())
+        .collect();
+    let (sim, error) = crate::forward::simulate(
+        &mut model,
+        &overrides,
+        &times,
+        &inputs,
+        &initial,
+        args.substeps.max(1),
+    );
+    let mut out = String::new();
+    let mut header = vec!["t".to_owned()];
+    header.extend(sim.unknown_names.iter().cloned());
+    header.extend(sim.output_names.iter().cloned());
+    let _ = writeln!(out, "{}", header.join(","));
+    let mut worst: f64 = 0.0;
+    for (i, (t, w, z)) in sim.rows.iter().enumerate() {
+        let mut fields = vec![t.to_string()];
+        fields.extend(w.iter().map(|v| v.to_string()));
+        fields.extend(z.iter().map(|v| v.to_string()));
+        let _ = writeln!(out, "{}", fields.join(","));
+        // Compare with the input file's outputs when it has them (a solve's CSV has the
+        // coordinates; the outputs are recomputed there too).
+        for (name, zv) in sim.output_names.iter().zip(z) {
+            if let Some(c) = csv.column(name) {
+                worst = worst.max((zv - csv.rows[i][c]).abs());
+            }
+        }
+    }
+    match &args.out {
+        Some(p) => crate::write_atomically(p, &out)?,
+        None => print!("{out}"),
+    }
+    if let Some(e) = error {
+        return Err(format!("error: {e}; the rows before it were written"));
+    }
+    if sim.output_names.iter().any(|n| csv.column(n).is_some()) {
+        eprintln!("largest difference between the simulated outputs and the file's: {worst:.3e}");
+    }
+    Ok(())
+}
