@@ -56,6 +56,9 @@ pub struct Args {
     /// Skip the forward simulation of the computed input.
     #[arg(long = "no-verify")]
     no_verify: bool,
+    /// Add a `condition_number` column: κ₂ of the Newton matrix at each step (seed Fig. 15).
+    #[arg(long)]
+    condition: bool,
 }
 
 /// Run the command; `Err` carries the whole message for stderr.
@@ -146,7 +149,7 @@ pub fn run(args: &Args) -> Result<(), String> {
     let mut k = vec![0.0; dae.known_len()];
     known(&trajectories, &form.reference_orders, t0, &mut k);
     let mut w = vec![0.0; n];
-    let mut csv = table.header();
+    let mut csv = table.header(args.condition);
     let init = consistent_initial_values(
         &mut dae,
         t0,
@@ -164,7 +167,15 @@ pub fn run(args: &Args) -> Result<(), String> {
             "error: consistent initial values (static equilibrium at z_d(t0)) failed: {e}"
         ));
     }
-    table.row(&mut csv, t0, &w, &k, 0, 0.0);
+    table.row(
+        &mut csv,
+        t0,
+        &w,
+        &k,
+        0,
+        0.0,
+        args.condition.then_some(f64::NAN),
+    );
     let mut integrator = Integrator::new(
         dae,
         method,
@@ -189,6 +200,14 @@ pub fn run(args: &Args) -> Result<(), String> {
             Ok(stats) => {
                 worst = worst.max(stats.residual_norm);
                 most_iterations = most_iterations.max(stats.iterations);
+                let kappa = args.condition.then(|| {
+                    let mut j = vec![0.0; n * n];
+                    if integrator.newton_matrix(&mut j) {
+                        condition_number(&j, n)
+                    } else {
+                        f64::NAN
+                    }
+                });
                 table.row(
                     &mut csv,
                     t,
@@ -196,6 +215,7 @@ pub fn run(args: &Args) -> Result<(), String> {
                     &k,
                     stats.iterations,
                     stats.residual_norm,
+                    kappa,
                 );
             }
             Err(e) => {
@@ -367,12 +387,16 @@ impl Table {
         Table { names, sources }
     }
 
-    fn header(&self) -> String {
+    fn header(&self, condition: bool) -> String {
         let mut s = self.names.join(",");
+        if condition {
+            s.push_str(",condition_number");
+        }
         s.push('\n');
         s
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn row(
         &self,
         out: &mut String,
@@ -381,6 +405,7 @@ impl Table {
         k: &[f64],
         iterations: usize,
         residual: f64,
+        kappa: Option<f64>,
     ) {
         let _ = write!(out, "{}", number(t));
         for s in &self.sources {
@@ -396,7 +421,11 @@ impl Table {
             };
             let _ = write!(out, ",{}", number(v));
         }
-        let _ = writeln!(out, ",{iterations},{residual:e}");
+        let _ = write!(out, ",{iterations},{residual:e}");
+        if let Some(c) = kappa {
+            let _ = write!(out, ",{c:e}");
+        }
+        out.push('\n');
     }
 }
 
@@ -455,4 +484,17 @@ fn verify(
         ),
     }
     Ok(())
+}
+
+/// κ₂ = σ_max / σ_min of a row-major n×n matrix (seed Fig. 15); infinite when singular.
+fn condition_number(j: &[f64], n: usize) -> f64 {
+    let m = nalgebra::DMatrix::from_row_slice(n, n, j);
+    if m.iter().any(|x| !x.is_finite()) {
+        return f64::NAN;
+    }
+    let sv = m.singular_values();
+    let (max, min) = sv
+        .iter()
+        .fold((0.0f64, f64::INFINITY), |(a, b), v| (a.max(*v), b.min(*v)));
+    if min == 0.0 { f64::INFINITY } else { max / min }
 }

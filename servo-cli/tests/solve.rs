@@ -271,3 +271,34 @@ fn verification_by_forward_simulation() {
     assert!((last[5] - 2.5).abs() < 1e-3, "z at the end: {}", last[5]);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `--condition`: κ₂ of the Newton matrix per step; the reduced forms are better conditioned
+/// than the original (seed Fig. 15).
+#[test]
+fn condition_numbers_follow_fig_15() {
+    let mut last = Vec::new();
+    for form in ["original", "projected", "substituted"] {
+        let (ok, out, err) = servo(&[
+            "solve",
+            "models/chain.servo",
+            "--traj",
+            "z=smoothstep(0,2,0,15,4)",
+            "--dt",
+            "0.01",
+            "--condition",
+            "--no-verify",
+            "--formulation",
+            form,
+        ]);
+        assert!(ok, "{err}");
+        let (header, data) = rows(&out);
+        assert_eq!(header.last().map(String::as_str), Some("condition_number"));
+        let kappa = data.last().unwrap().last().copied().unwrap();
+        assert!(kappa.is_finite() && kappa > 1.0, "{form}: {kappa}");
+        last.push(kappa);
+    }
+    assert!(
+        last[0] > 10.0 * last[1] && last[0] > 10.0 * last[2],
+        "{last:?}"
+    );
+}

@@ -221,6 +221,9 @@ pub struct Integrator<'a, D: Dae> {
     pivots: &'a mut [usize],
     /// The step size and α₀ the stored factorization belongs to (constant Jacobians only).
     factored: Option<(f64, f64)>,
+    /// α₀/Δt of the last accepted one-stage (Euler, BDF) step: its Newton matrix is
+    /// `∂F/∂w + scale ∂F/∂ẇ`, with the Jacobians of the last iterate still in the buffer.
+    last_scale: Option<f64>,
 }
 
 /// Views of the real buffer.
@@ -309,6 +312,7 @@ impl<'a, D: Dae> Integrator<'a, D> {
             real,
             pivots: buffers.pivots,
             factored: None,
+            last_scale: None,
         })
     }
 
@@ -327,6 +331,27 @@ impl<'a, D: Dae> Integrator<'a, D> {
         self.steps
     }
 
+    /// The Newton matrix `∂F/∂w + (α₀/Δt) ∂F/∂ẇ` of the last accepted implicit-Euler or BDF
+    /// step, at its last iterate, row-major into `out` (N²): for the condition number of
+    /// seed Fig. 15. `false` (and `out` untouched) after a Radau IIA step or before any step.
+    pub fn newton_matrix(&self, out: &mut [f64]) -> bool {
+        let (n, kn) = (self.n, self.kn);
+        let Some(scale) = self.last_scale else {
+            return false;
+        };
+        if out.len() < n * n {
+            return false;
+        }
+        // Read-only view of the buffer layout of `split`.
+        let dw_at = n + 5 * n + 12 * n;
+        let dwdot_at = dw_at + 3 * n * n;
+        let _ = kn;
+        for i in 0..n * n {
+            out[i] = self.real[dw_at + i] + scale * self.real[dwdot_at + i];
+        }
+        true
+    }
+
     /// Advance by `dt`; `known(t, k)` fills the known signals at any time inside the step
     /// (Radau IIA evaluates them at its stage times). On error the state and time are
     /// unchanged.
@@ -341,16 +366,21 @@ impl<'a, D: Dae> Integrator<'a, D> {
             ));
         }
         let step = self.steps + 1;
+        self.last_scale = None;
         let stats = match self.method {
             Method::ImplicitEuler | Method::LinearImplicitEuler => {
-                self.multistep(dt, 1, &mut known)?
+                let st = self.multistep(dt, 1, &mut known)?;
+                self.last_scale = Some(BDF[0][0] / dt);
+                st
             }
             Method::Bdf(k) => {
                 let k = k as usize;
                 if step < k {
                     self.radau_step(dt, 3, &mut known)?
                 } else {
-                    self.multistep(dt, k, &mut known)?
+                    let st = self.multistep(dt, k, &mut known)?;
+                    self.last_scale = Some(BDF[k - 1][0] / dt);
+                    st
                 }
             }
             Method::RadauIIA(s) => self.radau_step(dt, s as usize, &mut known)?,
