@@ -6,6 +6,7 @@
 mod analyze;
 mod codegen;
 mod forward;
+mod plot;
 mod simulate;
 mod solve;
 

@@ -29,7 +29,7 @@ pub struct Args {
     /// Write the simulated CSV here (default: stdout).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Write an SVG plot here (not available yet).
+    /// Write an SVG plot of the simulated outputs and coordinates here.
     #[arg(long)]
     plot: Option<PathBuf>,
 }
@@ -81,9 +81,6 @@ impl Csv {
 
 /// Run the command.
 pub fn run(args: &Args) -> Result<(), String> {
-    if args.plot.is_some() {
-        return Err("error: `--plot` is not available yet".into());
-    }
     let (mut model, overrides) = crate::analyze::load(
         &args.file,
         args.model.as_deref(),
@@ -149,6 +146,44 @@ pub fn run(args: &Args) -> Result<(), String> {
     match &args.out {
         Some(p) => crate::write_atomically(p, &out)?,
         None => print!("{out}"),
+    }
+    if let Some(path) = &args.plot {
+        let pick = |names: &[String], offset: usize| -> Vec<(String, Vec<(f64, f64)>)> {
+            names
+                .iter()
+                .enumerate()
+                .map(|(j, n)| {
+                    let pts = sim
+                        .rows
+                        .iter()
+                        .map(|(t, w, z)| (*t, if offset == 0 { w[j] } else { z[j] }))
+                        .collect();
+                    (n.clone(), pts)
+                })
+                .collect()
+        };
+        let coords: Vec<String> = model.names(&model.coordinates);
+        let coord_series: Vec<(String, Vec<(f64, f64)>)> = pick(&sim.unknown_names, 0)
+            .into_iter()
+            .filter(|(n, _)| coords.contains(n))
+            .collect();
+        let panels = [
+            crate::plot::Panel {
+                title: "Simulated outputs".into(),
+                y_label: "z".into(),
+                series: pick(&sim.output_names, 1),
+            },
+            crate::plot::Panel {
+                title: "Coordinates".into(),
+                y_label: "y".into(),
+                series: coord_series,
+            },
+        ];
+        crate::plot::write_svg(
+            path,
+            &format!("{}: forward simulation", model.name),
+            &panels,
+        )?;
     }
     if let Some(e) = error {
         return Err(format!("error: {e}; the rows before it were written"));

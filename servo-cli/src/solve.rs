@@ -50,7 +50,7 @@ pub struct Args {
     /// Write the CSV here (default: stdout).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Write an SVG plot here (not available yet).
+    /// Write an SVG plot of the reference, the coordinates and the inputs here.
     #[arg(long)]
     plot: Option<PathBuf>,
     /// Skip the forward simulation of the computed input.
@@ -63,12 +63,6 @@ pub struct Args {
 
 /// Run the command; `Err` carries the whole message for stderr.
 pub fn run(args: &Args) -> Result<(), String> {
-    if args.plot.is_some() {
-        return Err(
-            "error: `--plot` is not available yet (it arrives with the plotting work of issue 5)"
-                .into(),
-        );
-    }
     let (mut model, overrides) = crate::analyze::load(
         &args.file,
         args.model.as_deref(),
@@ -227,6 +221,9 @@ pub fn run(args: &Args) -> Result<(), String> {
         }
     }
     finish(args, &csv)?;
+    if let Some(path) = &args.plot {
+        plot_solution(path, &model, &csv, &trajectories)?;
+    }
     if !args.no_verify {
         verify(&mut model, &overrides, &csv, &trajectories)?;
     }
@@ -497,4 +494,61 @@ fn condition_number(j: &[f64], n: usize) -> f64 {
         .iter()
         .fold((0.0f64, f64::INFINITY), |(a, b), v| (a.max(*v), b.min(*v)));
     if min == 0.0 { f64::INFINITY } else { max / min }
+}
+
+/// Reference, coordinates and inputs over time.
+fn plot_solution(
+    path: &std::path::Path,
+    model: &Model,
+    csv: &str,
+    trajectories: &[Smoothstep],
+) -> Result<(), String> {
+    use crate::plot::Panel;
+    let table = crate::simulate::Csv::parse(csv, "the solution")?;
+    let t = table.column("t").unwrap_or(0);
+    let series = |names: &[String]| -> Vec<(String, Vec<(f64, f64)>)> {
+        names
+            .iter()
+            .filter_map(|n| {
+                table
+                    .column(n)
+                    .map(|c| (n.clone(), table.rows.iter().map(|r| (r[t], r[c])).collect()))
+            })
+            .collect()
+    };
+    let mut zd = [0.0];
+    let reference: Vec<(String, Vec<(f64, f64)>)> = model
+        .outputs
+        .iter()
+        .zip(trajectories)
+        .map(|(o, tr)| {
+            let pts = table
+                .rows
+                .iter()
+                .map(|r| {
+                    tr.derivatives(r[t], &mut zd);
+                    (r[t], zd[0])
+                })
+                .collect();
+            (format!("{}_d", o.name), pts)
+        })
+        .collect();
+    let panels = [
+        Panel {
+            title: "Desired output trajectory".into(),
+            y_label: "z_d".into(),
+            series: reference,
+        },
+        Panel {
+            title: "Coordinates".into(),
+            y_label: "y".into(),
+            series: series(&model.names(&model.coordinates)),
+        },
+        Panel {
+            title: "Computed input".into(),
+            y_label: "u".into(),
+            series: series(&model.names(&model.inputs)),
+        },
+    ];
+    crate::plot::write_svg(path, &format!("{}: inverse model", model.name), &panels)
 }

@@ -302,3 +302,57 @@ fn condition_numbers_follow_fig_15() {
         "{last:?}"
     );
 }
+
+/// `--plot` writes an SVG with the panels' titles and axis labels, for solve and simulate.
+#[test]
+fn plots_are_svg() {
+    let dir = std::env::temp_dir().join(format!("servo-plot-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (run, svg, sim_svg) = (
+        dir.join("run.csv"),
+        dir.join("run.svg"),
+        dir.join("sim.svg"),
+    );
+    let (ok, _, err) = servo(&[
+        "solve",
+        "models/mass_on_car.servo",
+        "--traj",
+        "z=smoothstep(0.5,2.5,0,10,4)",
+        "--dt",
+        "0.05",
+        "--out",
+        run.to_str().unwrap(),
+        "--plot",
+        svg.to_str().unwrap(),
+        "--no-verify",
+    ]);
+    assert!(ok, "{err}");
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.starts_with("<svg"), "{}", &text[..80.min(text.len())]);
+    for label in [
+        "MassOnCar: inverse model",
+        "Desired output trajectory",
+        "Computed input",
+        "t [s]",
+        "z_d",
+        "x1",
+        "F",
+    ] {
+        assert!(text.contains(label), "missing {label}");
+    }
+    let (ok, _, err) = servo(&[
+        "simulate",
+        "models/mass_on_car.servo",
+        "--inputs",
+        run.to_str().unwrap(),
+        "--plot",
+        sim_svg.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(
+        std::fs::read_to_string(&sim_svg)
+            .unwrap()
+            .contains("Simulated outputs")
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
