@@ -6,6 +6,7 @@
 mod analyze;
 mod codegen;
 mod forward;
+mod paper;
 mod plot;
 mod simulate;
 mod solve;
@@ -16,12 +17,7 @@ use clap::{Parser, Subcommand};
 
 /// Inverse models of underactuated mechanical systems by servo-constraints.
 #[derive(Parser)]
-#[command(
-    name = "servo",
-    version,
-    about,
-    after_help = "paper is not available yet."
-)]
+#[command(name = "servo", version, about)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -37,6 +33,8 @@ enum Command {
     Solve(solve::Args),
     /// Simulate the forward model under a CSV of inputs (the check of a solve).
     Simulate(simulate::Args),
+    /// Reproduce the seed's tables and figures into DIR/report.md (default `results/`).
+    Paper(paper::Args),
 }
 
 /// Write `text` to `path` through a temporary file in the same directory and a rename, so a
@@ -66,6 +64,7 @@ fn main() -> ExitCode {
         Command::Codegen(args) => codegen::run(&args),
         Command::Solve(args) => solve::run(&args),
         Command::Simulate(args) => simulate::run(&args),
+        Command::Paper(args) => paper::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -13,13 +13,15 @@ pub struct Panel {
     pub series: Vec<(String, Vec<(f64, f64)>)>,
 }
 
-const COLORS: [RGBColor; 6] = [
+const COLORS: [RGBColor; 8] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
     RGBColor(148, 103, 189),
     RGBColor(255, 127, 14),
     RGBColor(23, 190, 207),
+    RGBColor(140, 86, 75),
+    RGBColor(127, 127, 127),
 ];
 
 /// Draw the panels stacked vertically into an SVG file at `path`.
@@ -97,6 +99,176 @@ pub fn write_svg(path: &std::path::Path, title: &str, panels: &[Panel]) -> Resul
                 .draw()
                 .map_err(|e| fail(&e))?;
         }
+        root.present().map_err(|e| fail(&e))?;
+    }
+    crate::write_atomically(path, &svg)
+}
+
+/// How a series of a log–log plot is drawn: its colour, whether its line is dashed, and its
+/// marker (0 circle, 1 triangle, 2 square), so that coinciding curves stay distinguishable.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Style {
+    /// Index into the palette.
+    pub color: usize,
+    /// Dashed line.
+    pub dashed: bool,
+    /// Marker shape.
+    pub marker: u8,
+}
+
+/// One log–log panel (e_max or κ against Δt), each series with its [`Style`].
+pub fn write_loglog_styled(
+    path: &std::path::Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+    styles: &[Style],
+) -> Result<(), String> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (900, 620)).into_drawing_area();
+        let fail =
+            |e: &dyn std::fmt::Display| format!("error: cannot draw {}: {e}", path.display());
+        root.fill(&WHITE).map_err(|e| fail(&e))?;
+        let ok = |p: &(f64, f64)| p.0 > 0.0 && p.1 > 0.0 && p.0.is_finite() && p.1.is_finite();
+        let pts = series.iter().flat_map(|(_, p)| p.iter().filter(|p| ok(p)));
+        let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, 0.0f64, f64::INFINITY, 0.0f64);
+        for (x, y) in pts {
+            x0 = x0.min(*x);
+            x1 = x1.max(*x);
+            y0 = y0.min(*y);
+            y1 = y1.max(*y);
+        }
+        if !x0.is_finite() || !y0.is_finite() {
+            return Err(format!("error: nothing to plot in {}", path.display()));
+        }
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 20))
+            .margin(16)
+            .x_label_area_size(45)
+            .y_label_area_size(80)
+            .build_cartesian_2d(
+                (x0 / 1.3..x1 * 1.3).log_scale(),
+                (y0 / 2.0..y1 * 2.0).log_scale(),
+            )
+            .map_err(|e| fail(&e))?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .x_labels(6)
+            .x_label_formatter(&|v| format!("{v}"))
+            .y_label_formatter(&|v| format!("{v:.0e}"))
+            .draw()
+            .map_err(|e| fail(&e))?;
+        for (i, (name, pts)) in series.iter().enumerate() {
+            let st = styles.get(i).copied().unwrap_or_default();
+            let color = COLORS[st.color % COLORS.len()];
+            let good: Vec<(f64, f64)> = pts.iter().copied().filter(|p| ok(p)).collect();
+            let line = color.stroke_width(2);
+            let anno = if st.dashed {
+                chart.draw_series(DashedLineSeries::new(good.iter().copied(), 8, 5, line))
+            } else {
+                chart.draw_series(LineSeries::new(good.iter().copied(), line))
+            }
+            .map_err(|e| fail(&e))?;
+            let dashed = st.dashed;
+            anno.label(name.as_str()).legend(move |(x, y)| {
+                let seg = if dashed {
+                    vec![(x, y), (x + 7, y)]
+                } else {
+                    vec![(x, y), (x + 18, y)]
+                };
+                PathElement::new(seg, color.stroke_width(2))
+            });
+            match st.marker {
+                1 => chart.draw_series(
+                    good.iter()
+                        .map(|p| TriangleMarker::new(*p, 6, color.filled())),
+                ),
+                2 => chart.draw_series(
+                    good.iter()
+                        .map(|p| Cross::new(*p, 5, color.stroke_width(2))),
+                ),
+                _ => chart.draw_series(good.iter().map(|p| Circle::new(*p, 4, color.filled()))),
+            }
+            .map_err(|e| fail(&e))?;
+        }
+        chart
+            .configure_series_labels()
+            .border_style(BLACK)
+            .background_style(WHITE.mix(0.85))
+            .position(SeriesLabelPosition::LowerRight)
+            .draw()
+            .map_err(|e| fail(&e))?;
+        root.present().map_err(|e| fail(&e))?;
+    }
+    crate::write_atomically(path, &svg)
+}
+
+/// Points in a plane (a root locus): each series as markers joined in order.
+pub fn write_xy_svg(
+    path: &std::path::Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+) -> Result<(), String> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (900, 620)).into_drawing_area();
+        let fail =
+            |e: &dyn std::fmt::Display| format!("error: cannot draw {}: {e}", path.display());
+        root.fill(&WHITE).map_err(|e| fail(&e))?;
+        let (mut x0, mut x1, mut y0, mut y1) = (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        );
+        for (x, y) in series
+            .iter()
+            .flat_map(|(_, p)| p.iter())
+            .filter(|p| p.0.is_finite() && p.1.is_finite())
+        {
+            x0 = x0.min(*x);
+            x1 = x1.max(*x);
+            y0 = y0.min(*y);
+            y1 = y1.max(*y);
+        }
+        if !x0.is_finite() {
+            return Err(format!("error: nothing to plot in {}", path.display()));
+        }
+        let (px, py) = (0.05 * (x1 - x0).max(1e-3), 0.05 * (y1 - y0).max(1e-3));
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 20))
+            .margin(16)
+            .x_label_area_size(45)
+            .y_label_area_size(70)
+            .build_cartesian_2d((x0 - px)..(x1 + px), (y0 - py)..(y1 + py))
+            .map_err(|e| fail(&e))?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .draw()
+            .map_err(|e| fail(&e))?;
+        for (i, (name, pts)) in series.iter().enumerate() {
+            let color = COLORS[i % COLORS.len()];
+            chart
+                .draw_series(pts.iter().map(|p| Circle::new(*p, 3, color.filled())))
+                .map_err(|e| fail(&e))?
+                .label(name.as_str())
+                .legend(move |(x, y)| Circle::new((x + 9, y), 4, color.filled()));
+        }
+        chart
+            .configure_series_labels()
+            .border_style(BLACK)
+            .background_style(WHITE.mix(0.85))
+            .position(SeriesLabelPosition::UpperLeft)
+            .draw()
+            .map_err(|e| fail(&e))?;
         root.present().map_err(|e| fail(&e))?;
     }
     crate::write_atomically(path, &svg)

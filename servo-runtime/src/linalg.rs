@@ -19,8 +19,8 @@ pub enum Singular {
 }
 
 /// Factor the row-major n×n `a` in place (L below the diagonal with unit diagonal, U on and
-/// above), recording row swaps in `piv`. A pivot smaller than `1e-14` times the column's
-/// largest original entry (or exactly zero) counts as singular.
+/// above), recording row swaps in `piv`. A pivot no larger than `n ε` times the matrix's
+/// largest entry (or exactly zero) counts as singular: below that, elimination is noise.
 pub fn lu_factor(a: &mut [f64], n: usize, piv: &mut [usize]) -> Result<(), Singular> {
     if a[..n * n].iter().any(|x| !x.is_finite()) {
         return Err(Singular::NonFinite);
@@ -35,7 +35,7 @@ pub fn lu_factor(a: &mut [f64], n: usize, piv: &mut [usize]) -> Result<(), Singu
                 p = r;
             }
         }
-        if best == 0.0 || best <= 1e-14 * scale {
+        if best == 0.0 || best <= n as f64 * f64::EPSILON * scale {
             return Err(Singular::Pivot {
                 column: k,
                 magnitude: best,
