@@ -89,3 +89,28 @@ fn implicit_euler_is_first_order_on_every_formulation() {
         );
     }
 }
+
+/// The reduced forms stay first order down to Δt = 0.001 (seed Fig. 5: "stable numerical
+/// results up to a step size Δt = 0.001 s due to index reduction").
+#[test]
+fn reduced_forms_stay_first_order_down_to_a_millisecond() {
+    let p = MassOnCar::default();
+    for (which, e2, e1) in [
+        (
+            "projected",
+            e_max(p.projected(), 2, 4, 0.002),
+            e_max(p.projected(), 2, 4, 0.001),
+        ),
+        (
+            "substituted",
+            e_max(p.substituted(), 2, 2, 0.002),
+            e_max(p.substituted(), 2, 2, 0.001),
+        ),
+    ] {
+        let s = slope(e2, e1, 0.002, 0.001);
+        assert!(
+            (0.9..=1.1).contains(&s),
+            "{which}: slope {s} between dt = 0.002 and 0.001 ({e2:e}, {e1:e})"
+        );
+    }
+}
