@@ -13,5 +13,10 @@
 //! Its one normal dependency, `servo-link-check` with `workspace-build`, is not for the tests:
 //! it keeps workspace-wide builds compiling (see link-check/src/lib.rs).
 //!
-//! Still to come: reproduction of the seed paper's results and insta snapshots of generated
-//! Jacobians.
+//! The README's Rust snippets are doctests of this crate (`cargo test -p tests --doc`), and
+//! `servo-cli/tests/readme.rs` runs its `servo` commands.
+
+// The README's Rust snippets are compiled and run as doctests of this crate.
+#[doc = include_str!("../../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
