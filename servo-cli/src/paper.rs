@@ -625,28 +625,42 @@ fn mass_on_car_convergence(p: &mut Paper) -> Result<(), String> {
 // ---- Sect. 4.2 ------------------------------------------------------------------------------
 
 fn root_locus(p: &mut Paper) -> Result<(), String> {
+    // Eq. 4.39: one branch leaves to −∞ as α → 0, so the plot is cut at Re = −12.
+    const CUT: f64 = -12.0;
     let mut series = Vec::new();
-    for d2 in ["1", "2*sqrt(10)*sin(pi/4)", "5"] {
+    for (label, d2) in [
+        ("d2 = 1", "1"),
+        (
+            "d2 = d̂2 = 2 sqrt(k2 m3) sin 45° ≈ 4.47",
+            "2*sqrt(10)*sin(pi/4)",
+        ),
+        ("d2 = 6", "6"),
+    ] {
         let mut pts = Vec::new();
-        for deg in (2..=88).step_by(2) {
+        for deg in 5..=89 {
             let a = analysis_row(
                 MASS_ON_CAR_EXTENDED,
                 &[("alpha", &format!("{deg}*pi/180")), ("d1", "1"), ("d2", d2)],
             )?;
-            pts.extend(a.zero_dynamics_eigenvalues.iter().map(|z| (z[0], z[1])));
+            pts.extend(
+                a.zero_dynamics_eigenvalues
+                    .iter()
+                    .filter(|z| z[0] >= CUT)
+                    .map(|z| (z[0], z[1])),
+            );
         }
-        series.push((format!("d2 = {d2}"), pts));
+        series.push((label.to_owned(), pts));
     }
     write_xy_svg(
         &p.path("fig08_root_locus.svg"),
-        "Fig. 8: zero-dynamics eigenvalues of the extended mass-on-car, alpha from 2 to 88 degrees",
+        "Fig. 8: zero-dynamics eigenvalues of the extended mass-on-car, alpha from 5 to 89 degrees",
         "Re [1/s]",
         "Im [1/s]",
         &series,
     )?;
     p.report
         .push_str("## Sect. 4.2: the extended mass-on-car (Table 3)\n\n");
-    p.figure("fig08_root_locus.svg", "Fig. 8: eigenvalues of A_2 (Eq. 4.38) for 0° < α < 90°, d1 = 1, three values of d2 (the middle one is the limit case d̂2 at 45°)");
+    p.figure("fig08_root_locus.svg", "Fig. 8: eigenvalues of A_2 (Eq. 4.38) for 5° ≤ α ≤ 89° in 1° steps, d1 = 1, three values of d2; λ₁ = −k1/d1 = −5 stays fixed, the branch that leaves to −∞ as α → 0 (Eq. 4.39) is cut at Re = −12");
     Ok(())
 }
 

@@ -24,6 +24,17 @@ const COLORS: [RGBColor; 8] = [
     RGBColor(127, 127, 127),
 ];
 
+/// A linear-axis tick: no "-0.0", at most 4 significant digits.
+fn tick(v: &f64) -> String {
+    if v.abs() < 1e-12 {
+        "0".to_owned()
+    } else {
+        let s = format!("{:.4}", v);
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        s.to_owned()
+    }
+}
+
 /// Draw the panels stacked vertically into an SVG file at `path`.
 pub fn write_svg(path: &std::path::Path, title: &str, panels: &[Panel]) -> Result<(), String> {
     let mut svg = String::new();
@@ -74,6 +85,7 @@ pub fn write_svg(path: &std::path::Path, title: &str, panels: &[Panel]) -> Resul
                 .configure_mesh()
                 .x_desc("t [s]")
                 .y_desc(panel.y_label.as_str())
+                .y_label_formatter(&tick)
                 .draw()
                 .map_err(|e| fail(&e))?;
             for (i, (name, pts)) in panel.series.iter().enumerate() {
