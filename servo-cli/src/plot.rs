@@ -139,7 +139,7 @@ pub fn write_loglog_styled(
 ) -> Result<(), String> {
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (900, 620)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, (1000, 620)).into_drawing_area();
         let fail =
             |e: &dyn std::fmt::Display| format!("error: cannot draw {}: {e}", path.display());
         root.fill(&WHITE).map_err(|e| fail(&e))?;
@@ -158,6 +158,7 @@ pub fn write_loglog_styled(
         let mut chart = ChartBuilder::on(&root)
             .caption(title, ("sans-serif", 20))
             .margin(16)
+            .margin_right(170)
             .x_label_area_size(45)
             .y_label_area_size(80)
             .build_cartesian_2d(
@@ -185,14 +186,33 @@ pub fn write_loglog_styled(
                 chart.draw_series(LineSeries::new(good.iter().copied(), line))
             }
             .map_err(|e| fail(&e))?;
-            let dashed = st.dashed;
+            let (dashed, marker) = (st.dashed, st.marker);
             anno.label(name.as_str()).legend(move |(x, y)| {
-                let seg = if dashed {
-                    vec![(x, y), (x + 7, y)]
+                // A line segment (short when dashed) with the series' marker on it.
+                let seg: Vec<(i32, i32)> = if dashed {
+                    vec![(0, 0), (7, 0)]
                 } else {
-                    vec![(x, y), (x + 18, y)]
+                    vec![(0, 0), (18, 0)]
                 };
-                PathElement::new(seg, color.stroke_width(2))
+                let base = EmptyElement::at((x, y)) + PathElement::new(seg, color.stroke_width(2));
+                let show = |m: u8| {
+                    if marker == m {
+                        color.filled()
+                    } else {
+                        color.mix(0.0).filled()
+                    }
+                };
+                base + TriangleMarker::new((9, 0), 5, show(1))
+                    + Cross::new(
+                        (9, 0),
+                        4,
+                        if marker == 2 {
+                            color.stroke_width(2)
+                        } else {
+                            color.mix(0.0).stroke_width(0)
+                        },
+                    )
+                    + Circle::new((9, 0), 3, show(0))
             });
             match st.marker {
                 1 => chart.draw_series(
@@ -207,13 +227,39 @@ pub fn write_loglog_styled(
             }
             .map_err(|e| fail(&e))?;
         }
-        chart
-            .configure_series_labels()
-            .border_style(BLACK)
-            .background_style(WHITE.mix(0.85))
-            .position(SeriesLabelPosition::LowerRight)
-            .draw()
+        // The legend is drawn by hand in the reserved right margin, outside the plotting area,
+        // so it never hides data however the curves run.
+        let x = 1000 - 165;
+        for (i, (name, _)) in series.iter().enumerate() {
+            let st = styles.get(i).copied().unwrap_or_default();
+            let color = COLORS[st.color % COLORS.len()];
+            let y = 70 + 22 * i as i32;
+            let end = if st.dashed { x + 8 } else { x + 22 };
+            root.draw(&PathElement::new(
+                vec![(x, y), (end, y)],
+                color.stroke_width(2),
+            ))
             .map_err(|e| fail(&e))?;
+            if st.dashed {
+                root.draw(&PathElement::new(
+                    vec![(x + 14, y), (x + 22, y)],
+                    color.stroke_width(2),
+                ))
+                .map_err(|e| fail(&e))?;
+            }
+            match st.marker {
+                1 => root.draw(&TriangleMarker::new((x + 11, y), 5, color.filled())),
+                2 => root.draw(&Cross::new((x + 11, y), 4, color.stroke_width(2))),
+                _ => root.draw(&Circle::new((x + 11, y), 4, color.filled())),
+            }
+            .map_err(|e| fail(&e))?;
+            root.draw(&Text::new(
+                name.clone(),
+                (x + 30, y - 7),
+                ("sans-serif", 13),
+            ))
+            .map_err(|e| fail(&e))?;
+        }
         root.present().map_err(|e| fail(&e))?;
     }
     crate::write_atomically(path, &svg)
