@@ -47,3 +47,15 @@ fn inline_model_has_the_design_api() {
     assert_eq!(fwd.known_len(), 1);
     assert_eq!(OscillatorForward::UNKNOWNS, ["x", "der(x)"]);
 }
+
+servo_derive::servo_model!(file = "chain.servo", const f = 3, name = ChainF3);
+
+/// The file form with a size override and a new type name: the 3-mass chain has r = 6 and
+/// index 7 (seed Sect. 4.3), N = 2·3 + 1 unknowns in the original form.
+#[test]
+fn file_form_with_const_and_name() {
+    assert_eq!(ChainF3::F, 3);
+    assert_eq!(ChainF3::ANALYSIS.dae_index, 7);
+    assert_eq!(ChainF3Original::N, 7);
+    assert_eq!(ChainF3::COORDINATES, ["x[1]", "x[2]", "x[3]"]);
+}

@@ -9,49 +9,143 @@ use quote::{quote, quote_spanned};
 use crate::diagnostic::Diagnostics;
 
 /// Expand `servo_model! { model … }` or `servo_model!(file = "path.servo")` (the path
-/// relative to the invoking crate's `CARGO_MANIFEST_DIR`).
+/// relative to the invoking crate's `CARGO_MANIFEST_DIR`). The file form takes optional
+/// `const NAME = INTEGER` overrides of the file's sizes and `name = TypeName` to rename the
+/// model, so one file gives several sizes:
+/// `servo_model!(file = "chain.servo", const f = 16, name = ChainF16)`.
 pub fn expand(input: TokenStream) -> TokenStream {
     match file_argument(&input) {
-        Some(Ok((path, span))) => expand_file(&path, span),
+        Some(Ok(args)) => expand_file(&args),
         Some(Err((msg, span))) => error_at(span, &msg),
         None => expand_inline(input),
     }
 }
 
-/// `file = "..."`: `Some(Ok((path, span of the literal)))`; `None` for an inline model.
-fn file_argument(input: &TokenStream) -> Option<Result<(String, Span), (String, Span)>> {
-    let toks: Vec<TokenTree> = input.clone().into_iter().collect();
-    match toks.as_slice() {
-                [TokenTree::Ident(i), rest @ ..] if i == "file" => match rest {
-            [TokenTree::Punct(eq), other] if eq.as_char() == '=' && !matches!(other, TokenTree::Literal(_)) => Some(Err((
-                "expected a string literal: `servo_model!(file = \"models/name.servo\")`".into(),
-                other.span(),
-            ))),
-            [TokenTree::Punct(eq), TokenTree::Literal(_), extra, ..] if eq.as_char() == '=' => Some(Err((
-                "unexpected tokens after the file name: write `servo_model!(file = \"path.servo\")`".into(),
-                extra.span(),
-            ))),
-            [TokenTree::Punct(eq), TokenTree::Literal(lit)] if eq.as_char() == '=' => {
-                let text = lit.to_string();
-                if text.len() >= 2 && text.starts_with('"') && text.ends_with('"') {
-                    Some(Ok((text[1..text.len() - 1].replace("\\\\", "\\"), lit.span())))
-                } else {
-                    Some(Err((
-                        "expected a string literal: `servo_model!(file = \"models/name.servo\")`".into(),
-                        lit.span(),
-                    )))
-                }
-            }
-            _ => Some(Err((
-                "expected `file = \"path.servo\"` (relative to CARGO_MANIFEST_DIR) or an inline `model Name { ... }`".into(),
-                i.span(),
-            ))),
-        },
-        _ => None,
-    }
+/// The arguments of the file form.
+struct FileArgs {
+    path: String,
+    span: Span,
+    consts: HashMap<String, i64>,
+    name: Option<String>,
 }
 
-fn expand_file(path: &str, span: Span) -> TokenStream {
+const FILE_FORM: &str = "`servo_model!(file = \"path.servo\")`, optionally followed by `, const f = 16` and `, name = TypeName`";
+
+/// `None` for an inline model; otherwise the file form's arguments or the first error.
+fn file_argument(input: &TokenStream) -> Option<Result<FileArgs, (String, Span)>> {
+    let toks: Vec<TokenTree> = input.clone().into_iter().collect();
+    match toks.first() {
+        Some(TokenTree::Ident(i)) if i == "file" => {}
+        _ => return None,
+    }
+    Some(parse_file_args(&toks))
+}
+
+fn parse_file_args(toks: &[TokenTree]) -> Result<FileArgs, (String, Span)> {
+    let is_punct =
+        |t: Option<&TokenTree>, c: char| matches!(t, Some(TokenTree::Punct(p)) if p.as_char() == c);
+    let span_of = |t: Option<&TokenTree>| t.map_or(toks[0].span(), TokenTree::span);
+    if !is_punct(toks.get(1), '=') {
+        return Err((
+            format!("expected `=` after `file`: {FILE_FORM}"),
+            span_of(toks.get(1)),
+        ));
+    }
+    let (path, span) = match toks.get(2) {
+        Some(TokenTree::Literal(lit)) => {
+            let text = lit.to_string();
+            if text.len() >= 2 && text.starts_with('"') && text.ends_with('"') {
+                (text[1..text.len() - 1].replace("\\\\", "\\"), lit.span())
+            } else {
+                return Err((
+                    format!("expected a string literal: {FILE_FORM}"),
+                    lit.span(),
+                ));
+            }
+        }
+        other => {
+            return Err((
+                format!("expected a string literal: {FILE_FORM}"),
+                span_of(other),
+            ));
+        }
+    };
+    let mut args = FileArgs {
+        path,
+        span,
+        consts: HashMap::new(),
+        name: None,
+    };
+    let mut at = 3;
+    while at < toks.len() {
+        if !is_punct(toks.get(at), ',') {
+            return Err((
+                format!("unexpected tokens after the file name: {FILE_FORM}"),
+                span_of(toks.get(at)),
+            ));
+        }
+        at += 1;
+        match toks.get(at) {
+            None => break, // a trailing comma
+            Some(TokenTree::Ident(kw)) if kw == "const" => {
+                let name = match toks.get(at + 1) {
+                    Some(TokenTree::Ident(n)) => n.to_string(),
+                    other => {
+                        return Err((
+                            format!("expected a size name after `const`: {FILE_FORM}"),
+                            span_of(other),
+                        ));
+                    }
+                };
+                if !is_punct(toks.get(at + 2), '=') {
+                    return Err((
+                        format!("expected `=` after `const {name}`"),
+                        span_of(toks.get(at + 2)),
+                    ));
+                }
+                let value = match toks.get(at + 3) {
+                    Some(TokenTree::Literal(l)) => l
+                        .to_string()
+                        .parse::<i64>()
+                        .map_err(|_| (format!("`const {name}` needs an integer"), l.span()))?,
+                    other => {
+                        return Err((format!("`const {name}` needs an integer"), span_of(other)));
+                    }
+                };
+                args.consts.insert(name, value);
+                at += 4;
+            }
+            Some(TokenTree::Ident(kw)) if kw == "name" => {
+                if !is_punct(toks.get(at + 1), '=') {
+                    return Err((
+                        "expected `=` after `name`".into(),
+                        span_of(toks.get(at + 1)),
+                    ));
+                }
+                match toks.get(at + 2) {
+                    Some(TokenTree::Ident(n)) => args.name = Some(n.to_string()),
+                    other => {
+                        return Err((
+                            format!("expected a type name after `name =`: {FILE_FORM}"),
+                            span_of(other),
+                        ));
+                    }
+                }
+                at += 3;
+            }
+            other => {
+                return Err((
+                    format!("unexpected tokens after the file name: {FILE_FORM}"),
+                    span_of(other),
+                ));
+            }
+        }
+    }
+    Ok(args)
+}
+
+fn expand_file(args: &FileArgs) -> TokenStream {
+    let (path, span) = (args.path.as_str(), args.span);
     let root = std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| ".".into());
     let full = std::path::Path::new(&root).join(path);
     let src = match std::fs::read_to_string(&full) {
@@ -59,14 +153,22 @@ fn expand_file(path: &str, span: Span) -> TokenStream {
         Err(e) => return error_at(span, &format!("cannot read {}: {e}", full.display())),
     };
     let shown = full.display().to_string();
-    let models = match crate::compile_source(&src, &HashMap::new()) {
-        Ok(m) => m,
+    let models = match crate::compile_source(&src, &args.consts) {
+        Ok(mut m) => {
+            if let Some(name) = &args.name {
+                if m.len() != 1 {
+                    return error_at(span, "`name = ...` needs a file with exactly one model");
+                }
+                m[0].name = name.clone();
+            }
+            m
+        }
         Err(_) => {
             // Inside a proc macro, tokens parsed from a string get the call site's span, so the
             // positions in the file are lost. Parse again with proc-macro2's own tokenizer,
             // which records lines and columns, and report file:line:column.
             proc_macro2::fallback::force();
-            let again = crate::compile_source(&src, &HashMap::new());
+            let again = crate::compile_source(&src, &args.consts);
             proc_macro2::fallback::unforce();
             let message = match again {
                 Err(d) => d
