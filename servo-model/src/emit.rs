@@ -191,6 +191,58 @@ fn formulation_type(
         quote! { f[#i] }
     });
     let ndw = dw_pattern.len();
+    let values_body = render(&jacobian, &sources, |i| {
+        if i < ndw {
+            let at = Literal::usize_unsuffixed(i);
+            quote! { dwv[#at] }
+        } else {
+            let at = Literal::usize_unsuffixed(i - ndw);
+            quote! { dwdv[#at] }
+        }
+    });
+    let plan_tokens = match crate::sparse::plan_for(n, &dw_pattern, &dwdot_pattern) {
+        Some(p) => {
+            let (rp, cp, ptr, cols, diag, dwp, dwdp) = (
+                &p.row_perm,
+                &p.col_perm,
+                &p.row_ptr,
+                &p.cols,
+                &p.diag,
+                &p.dw_pos,
+                &p.dwdot_pos,
+            );
+            let (lr, lc, lp, lq, ld, ldw, ldd) = (
+                rp.len(),
+                cp.len(),
+                ptr.len(),
+                cols.len(),
+                diag.len(),
+                dwp.len(),
+                dwdp.len(),
+            );
+            quote! {
+                ::core::option::Option::Some({
+                    const ROW_PERM: [u16; #lr] = [#(#rp),*];
+                    const COL_PERM: [u16; #lc] = [#(#cp),*];
+                    const ROW_PTR: [u32; #lp] = [#(#ptr),*];
+                    const COLS: [u16; #lq] = [#(#cols),*];
+                    const DIAG: [u32; #ld] = [#(#diag),*];
+                    const DW_POS: [u32; #ldw] = [#(#dwp),*];
+                    const DWDOT_POS: [u32; #ldd] = [#(#dwdp),*];
+                    ::servo_runtime::SparsePlan {
+                        row_perm: &ROW_PERM,
+                        col_perm: &COL_PERM,
+                        row_ptr: &ROW_PTR,
+                        cols: &COLS,
+                        diag: &DIAG,
+                        dw_pos: &DW_POS,
+                        dwdot_pos: &DWDOT_POS,
+                    }
+                })
+            }
+        }
+        None => quote! { ::core::option::Option::None },
+    };
     let jac_body = render(&jacobian, &sources, |i| {
         if i < ndw {
             let (r, c) = dw_pattern[i];
@@ -265,6 +317,14 @@ fn formulation_type(
                 #residual_body
             }
 
+                        /// The Jacobians' pattern entries only: `dwv` in `SPARSITY_DW` order, `dwdv` in
+            /// `SPARSITY_DWDOT` order.
+            #[allow(unused_variables, clippy::all)]
+            #[inline]
+            pub fn eval_jacobian_values(&self, t: f64, w: &[f64], wdot: &[f64], k: &[f64], dwv: &mut [f64], dwdv: &mut [f64]) {
+                #values_body
+            }
+
             /// `dw ← ∂F/∂w`, `dwdot ← ∂F/∂ẇ`, dense row-major N×N.
             #[allow(unused_variables, clippy::all)]
             #[inline]
@@ -289,8 +349,15 @@ fn formulation_type(
             fn residual(&mut self, t: f64, w: &[f64], wdot: &[f64], k: &[f64], f: &mut [f64]) {
                 self.eval_residual(t, w, wdot, k, f)
             }
-            fn jacobians(&mut self, t: f64, w: &[f64], wdot: &[f64], k: &[f64], dw: &mut [f64], dwdot: &mut [f64]) {
+                        fn jacobians(&mut self, t: f64, w: &[f64], wdot: &[f64], k: &[f64], dw: &mut [f64], dwdot: &mut [f64]) {
                 self.eval_jacobians(t, w, wdot, k, dw, dwdot)
+            }
+            fn jacobian_values(&mut self, t: f64, w: &[f64], wdot: &[f64], k: &[f64], dw: &mut [f64], dwdot: &mut [f64]) -> bool {
+                self.eval_jacobian_values(t, w, wdot, k, dw, dwdot);
+                true
+            }
+            fn sparse_plan(&self) -> ::core::option::Option<::servo_runtime::SparsePlan<'_>> {
+                #plan_tokens
             }
         }
     };

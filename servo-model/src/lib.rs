@@ -17,6 +17,7 @@ pub mod lower;
 pub mod model;
 pub mod parser;
 pub mod report;
+pub mod sparse;
 pub mod tape;
 
 pub use analysis::{

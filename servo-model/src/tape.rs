@@ -56,7 +56,18 @@ pub fn build(
         Kind::Substituted => FormulationKind::Substituted,
         Kind::Forward => FormulationKind::Forward,
     };
-    Ok(TapeDae::new(
+    let plan = crate::sparse::plan_for(f.dimension(), &dw_pattern, &dwdot_pattern).map(|p| {
+        servo_runtime::tape::OwnedPlan {
+            row_perm: p.row_perm,
+            col_perm: p.col_perm,
+            row_ptr: p.row_ptr,
+            cols: p.cols,
+            diag: p.diag,
+            dw_pos: p.dw_pos,
+            dwdot_pos: p.dwdot_pos,
+        }
+    });
+    let mut dae = TapeDae::new(
         kind,
         model.names(&f.unknowns),
         f.differential.clone(),
@@ -68,7 +79,9 @@ pub fn build(
         dw_pattern,
         dwdot_pattern,
         f.constant_jacobian,
-    ))
+    );
+    dae.plan = plan;
+    Ok(dae)
 }
 
 /// n-ary sums and products become chains of binary instructions.

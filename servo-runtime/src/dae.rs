@@ -6,6 +6,8 @@
 //! so neither side allocates: generated code works on fixed-size arrays internally and the
 //! caller owns every buffer.
 
+pub use crate::linalg::SparsePlan;
+
 /// What a formulation is, for diagnostics and reports.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FormulationKind {
@@ -91,4 +93,26 @@ pub trait Dae {
         dw: &mut [f64],
         dwdot: &mut [f64],
     );
+
+    /// The Jacobians' structurally non-zero entries only, in the order of
+    /// [`Dae::sparsity`]: `dw[i]` for `sparsity().dw[i]`, `dwdot[i]` likewise. Returns
+    /// `false` if not provided (the integrator then uses [`Dae::jacobians`]).
+    fn jacobian_values(
+        &mut self,
+        t: f64,
+        w: &[f64],
+        wdot: &[f64],
+        k: &[f64],
+        dw: &mut [f64],
+        dwdot: &mut [f64],
+    ) -> bool {
+        let _ = (t, w, wdot, k, dw, dwdot);
+        false
+    }
+
+    /// A compile-time plan for a sparse LU of the Newton matrix (with
+    /// [`Dae::jacobian_values`]), or `None` for dense LU.
+    fn sparse_plan(&self) -> Option<SparsePlan<'_>> {
+        None
+    }
 }

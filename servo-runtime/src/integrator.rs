@@ -19,7 +19,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::dae::Dae;
-use crate::linalg::{Singular, lu_factor, lu_solve};
+use crate::linalg::{Singular, lu_factor, lu_solve, sparse_lu_factor, sparse_lu_solve};
 
 /// Which fixed-step method.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -219,8 +219,11 @@ pub struct Integrator<'a, D: Dae> {
     kn: usize,
     real: &'a mut [f64],
     pivots: &'a mut [usize],
-    /// The step size and α₀ the stored factorization belongs to (constant Jacobians only).
-    factored: Option<(f64, f64)>,
+    /// The step size and α₀ the stored factorization belongs to (constant Jacobians only),
+    /// and whether it is the sparse one.
+    factored: Option<(f64, f64, bool)>,
+    /// Whether the last one-stage step's Jacobians are stored as pattern values (sparse).
+    last_sparse: bool,
     /// α₀/Δt of the last accepted one-stage (Euler, BDF) step: its Newton matrix is
     /// `∂F/∂w + scale ∂F/∂ẇ`, with the Jacobians of the last iterate still in the buffer.
     last_scale: Option<f64>,
@@ -313,6 +316,7 @@ impl<'a, D: Dae> Integrator<'a, D> {
             pivots: buffers.pivots,
             factored: None,
             last_scale: None,
+            last_sparse: false,
         })
     }
 
@@ -331,6 +335,12 @@ impl<'a, D: Dae> Integrator<'a, D> {
         self.steps
     }
 
+    /// Whether the last implicit-Euler or BDF step factored the Newton matrix along the
+    /// model's sparse plan (false: dense LU, because there is no plan or a pivot was small).
+    pub fn used_sparse_lu(&self) -> bool {
+        self.last_sparse
+    }
+
     /// The Newton matrix `∂F/∂w + (α₀/Δt) ∂F/∂ẇ` of the last accepted implicit-Euler or BDF
     /// step, at its last iterate, row-major into `out` (N²): for the condition number of
     /// seed Fig. 15. `false` (and `out` untouched) after a Radau IIA step or before any step.
@@ -346,6 +356,18 @@ impl<'a, D: Dae> Integrator<'a, D> {
         let dw_at = n + 5 * n + 12 * n;
         let dwdot_at = dw_at + 3 * n * n;
         let _ = kn;
+        if self.last_sparse {
+            // The Jacobians are stored as pattern values.
+            out[..n * n].iter_mut().for_each(|x| *x = 0.0);
+            let sp = self.dae.sparsity();
+            for (e, (r, c)) in sp.dw.iter().enumerate() {
+                out[*r as usize * n + *c as usize] += self.real[dw_at + e];
+            }
+            for (e, (r, c)) in sp.dwdot.iter().enumerate() {
+                out[*r as usize * n + *c as usize] += scale * self.real[dwdot_at + e];
+            }
+            return true;
+        }
         for i in 0..n * n {
             out[i] = self.real[dw_at + i] + scale * self.real[dwdot_at + i];
         }
@@ -431,13 +453,19 @@ impl<'a, D: Dae> Integrator<'a, D> {
         let alpha = &BDF[order - 1];
         let tol = self.options.tolerance;
         let constant = self.dae.jacobian_is_constant();
-        let reuse = constant && self.factored == Some((dt, alpha[0]));
+        let stored = self
+            .factored
+            .filter(|(h, a0, _)| *h == dt && *a0 == alpha[0]);
+        let reuse = constant && stored.is_some();
+        let mut sparse = stored.is_some_and(|(_, _, sp)| sp);
+        let scale = alpha[0] / dt;
         let wk = split(self.real, n, kn);
         let kvec = &mut wk.known[..kn];
         known(t, kvec);
         // β = Σ_{j≥1} α_j w_{n+1−j}, in dx[n..2n]; the iterate in stage[..n]; ẇ in kdot[..n].
         let (dx, rest) = wk.dx.split_at_mut(n);
-        let beta = &mut rest[..n];
+        let (beta, rest) = rest.split_at_mut(n);
+        let work = &mut rest[..n];
         let (trial, wdot) = (&mut wk.stage[..n], &mut wk.kdot[..n]);
         for i in 0..n {
             let mut b = 0.0;
@@ -448,31 +476,57 @@ impl<'a, D: Dae> Integrator<'a, D> {
             trial[i] = wk.w[i];
             wdot[i] = (alpha[0] * trial[i] + b) / dt;
         }
-        let f = &mut wk.g[..n];
-        let (dw, dwdot, jac) = (
-            &mut wk.dw[..n * n],
-            &mut wk.dwdot[..n * n],
-            &mut wk.jac[..n * n],
-        );
+        let (f, rest) = wk.g.split_at_mut(n);
+        let row_sums = &mut rest[..n];
+        // Dense path: dw, dwdot, jac (n² each). Sparse path: the pattern values in dw, dwdot,
+        // the LU values in the second n² block of jac.
+        let (dw, dwdot) = (&mut wk.dw[..n * n], &mut wk.dwdot[..n * n]);
+        let (jac, lu_vals) = wk.jac.split_at_mut(n * n);
         self.dae.residual(t, trial, wdot, kvec, f);
         let mut stats = StepStats::default();
         loop {
             let fresh = !reuse && (stats.iterations == 0 || !constant);
             if fresh {
-                self.dae.jacobians(t, trial, wdot, kvec, dw, dwdot);
-                for i in 0..n * n {
-                    jac[i] = dw[i] + alpha[0] * dwdot[i] / dt;
+                sparse = false;
+                if self.dae.sparse_plan().is_some()
+                    && self.dae.jacobian_values(t, trial, wdot, kvec, dw, dwdot)
+                    && let Some(plan) = self.dae.sparse_plan()
+                {
+                    let vals = &mut lu_vals[..plan.nnz()];
+                    vals.iter_mut().for_each(|x| *x = 0.0);
+                    for (e, p) in plan.dw_pos.iter().enumerate() {
+                        vals[*p as usize] += dw[e];
+                    }
+                    for (e, p) in plan.dwdot_pos.iter().enumerate() {
+                        vals[*p as usize] += scale * dwdot[e];
+                    }
+                    // A small pivot under the static order: fall back to dense LU.
+                    sparse = sparse_lu_factor(&plan, vals).is_ok();
                 }
-                if let Err(e) = lu_factor(jac, n, self.pivots) {
-                    self.factored = None;
-                    return Err(singular(e, step, t));
+                if !sparse {
+                    self.dae.jacobians(t, trial, wdot, kvec, dw, dwdot);
+                    for i in 0..n * n {
+                        jac[i] = dw[i] + scale * dwdot[i];
+                    }
+                    if let Err(e) = lu_factor(jac, n, self.pivots) {
+                        self.factored = None;
+                        return Err(singular(e, step, t));
+                    }
                 }
-                self.factored = if constant { Some((dt, alpha[0])) } else { None };
+                self.factored = if constant {
+                    Some((dt, alpha[0], sparse))
+                } else {
+                    None
+                };
+                self.last_sparse = sparse;
             }
             for i in 0..n {
                 dx[i] = -f[i];
             }
-            lu_solve(jac, n, self.pivots, dx);
+            match (sparse, self.dae.sparse_plan()) {
+                (true, Some(plan)) => sparse_lu_solve(&plan, &lu_vals[..plan.nnz()], dx, work),
+                _ => lu_solve(jac, n, self.pivots, dx),
+            }
             let mut scaled_update: f64 = 0.0;
             for i in 0..n {
                 trial[i] += dx[i];
@@ -487,8 +541,23 @@ impl<'a, D: Dae> Integrator<'a, D> {
             }
             stats.residual_norm = residual_norm;
             stats.scaled_update = scaled_update;
-            let converged =
-                scaled_update <= 1.0 || backward_ok(f, dw, dwdot, alpha[0] / dt, trial, n, tol);
+            let converged = scaled_update <= 1.0 || {
+                if sparse {
+                    // Row sums of |J| (1 + |w|) from the pattern values.
+                    row_sums.iter_mut().for_each(|x| *x = 0.0);
+                    let sp = self.dae.sparsity();
+                    for (e, (r, c)) in sp.dw.iter().enumerate() {
+                        row_sums[*r as usize] += dw[e].abs() * (1.0 + trial[*c as usize].abs());
+                    }
+                    for (e, (r, c)) in sp.dwdot.iter().enumerate() {
+                        row_sums[*r as usize] +=
+                            (scale * dwdot[e]).abs() * (1.0 + trial[*c as usize].abs());
+                    }
+                    (0..n).all(|r| f[r].abs() <= tol * (1.0 + row_sums[r]))
+                } else {
+                    backward_ok(f, dw, dwdot, scale, trial, n, tol)
+                }
+            };
             if self.method == Method::LinearImplicitEuler || converged {
                 return Ok(stats);
             }

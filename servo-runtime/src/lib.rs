@@ -22,5 +22,6 @@ pub use dae::{Dae, FormulationKind, Sparsity};
 pub use integrator::{
     Buffers, Integrator, Method, NewtonOptions, SolveError, StepStats, consistent_initial_values,
 };
+pub use linalg::SparsePlan;
 pub use sampled::Sampled;
 pub use trajectory::{Smoothstep, Trajectory, TrajectoryError};

@@ -114,3 +114,104 @@ mod tests {
         assert_eq!(lu_factor(&mut b, 2, &mut piv), Err(Singular::NonFinite));
     }
 }
+
+/// A sparse LU plan computed at compile time (see servo-model's `sparse.rs`): the permuted
+/// matrix `C[a][b] = J[row_perm[a]][col_perm[b]]` has the filled pattern `row_ptr`/`cols`
+/// (sorted per row), `diag[a]` is the position of `C[a][a]`, and the Jacobian entries land
+/// at `dw_pos` / `dwdot_pos`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SparsePlan<'a> {
+    /// Row of J for each row of C.
+    pub row_perm: &'a [u16],
+    /// Column of J for each column of C.
+    pub col_perm: &'a [u16],
+    /// Row starts (n + 1).
+    pub row_ptr: &'a [u32],
+    /// Column of each stored entry.
+    pub cols: &'a [u16],
+    /// Position of each diagonal entry.
+    pub diag: &'a [u32],
+    /// Position of each ∂F/∂w pattern entry.
+    pub dw_pos: &'a [u32],
+    /// Position of each ∂F/∂ẇ pattern entry.
+    pub dwdot_pos: &'a [u32],
+}
+
+impl SparsePlan<'_> {
+    /// Stored entries (the values array's length).
+    pub fn nnz(&self) -> usize {
+        self.cols.len()
+    }
+}
+
+/// Factor `vals` (the entries of C in the plan's layout) in place without pivoting: L below
+/// the diagonal (unit diagonal implied), U on and above. A pivot no larger than `1e-10` times
+/// its row's largest original entry counts as singular, so the caller can fall back to dense
+/// LU with partial pivoting (the safeguard of a static pivot order).
+pub fn sparse_lu_factor(plan: &SparsePlan<'_>, vals: &mut [f64]) -> Result<(), Singular> {
+    let n = plan.diag.len();
+    for a in 0..n {
+        let (lo, hi) = (plan.row_ptr[a] as usize, plan.row_ptr[a + 1] as usize);
+        let row_max = vals[lo..hi].iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        if !row_max.is_finite() {
+            return Err(Singular::NonFinite);
+        }
+        let d = plan.diag[a] as usize;
+        // Eliminate the L part of row a with the earlier rows' U parts.
+        for e in lo..d {
+            let k = plan.cols[e] as usize;
+            let pivot = vals[plan.diag[k] as usize];
+            let l = vals[e] / pivot;
+            vals[e] = l;
+            if l == 0.0 {
+                continue;
+            }
+            // Merge row k's U part into row a (both sorted).
+            let (klo, khi) = (plan.diag[k] as usize + 1, plan.row_ptr[k + 1] as usize);
+            let mut p = e + 1;
+            for q in klo..khi {
+                let j = plan.cols[q];
+                while plan.cols[p] < j {
+                    p += 1;
+                }
+                vals[p] -= l * vals[q];
+            }
+        }
+        let pivot = vals[d];
+        if pivot.abs() <= 1e-10 * row_max || pivot == 0.0 {
+            return Err(Singular::Pivot {
+                column: plan.col_perm[a] as usize,
+                magnitude: pivot.abs(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Solve `J x = b` with the factors of [`sparse_lu_factor`]: `b` (in J's row order) is
+/// overwritten with x (in J's column order); `work` needs n entries.
+pub fn sparse_lu_solve(plan: &SparsePlan<'_>, vals: &[f64], b: &mut [f64], work: &mut [f64]) {
+    let n = plan.diag.len();
+    for a in 0..n {
+        work[a] = b[plan.row_perm[a] as usize];
+    }
+    for a in 0..n {
+        let (lo, d) = (plan.row_ptr[a] as usize, plan.diag[a] as usize);
+        let mut s = work[a];
+        for e in lo..d {
+            s -= vals[e] * work[plan.cols[e] as usize];
+        }
+        work[a] = s;
+    }
+    for a in (0..n).rev() {
+        let (d, hi) = (plan.diag[a] as usize, plan.row_ptr[a + 1] as usize);
+        let mut s = work[a];
+        for e in d + 1..hi {
+            s -= vals[e] * work[plan.cols[e] as usize];
+        }
+        work[a] = s / vals[d];
+    }
+    for a in 0..n {
+        b[plan.col_perm[a] as usize] = work[a];
+    }
+}

@@ -11,6 +11,7 @@ use std::string::String;
 use std::vec::Vec;
 
 use crate::dae::{Dae, FormulationKind, Sparsity};
+use crate::linalg::SparsePlan;
 use crate::math;
 
 /// A slot index.
@@ -123,7 +124,28 @@ pub struct TapeDae {
     pub dwdot_pattern: Vec<(u16, u16)>,
     /// Whether the Jacobians are constant.
     pub constant_jacobian: bool,
+    /// A sparse LU plan (see `servo_runtime::linalg::SparsePlan`), owned.
+    pub plan: Option<OwnedPlan>,
     scratch: Vec<f64>,
+}
+
+/// The storage of a [`SparsePlan`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct OwnedPlan {
+    /// See [`SparsePlan::row_perm`].
+    pub row_perm: Vec<u16>,
+    /// See [`SparsePlan::col_perm`].
+    pub col_perm: Vec<u16>,
+    /// See [`SparsePlan::row_ptr`].
+    pub row_ptr: Vec<u32>,
+    /// See [`SparsePlan::cols`].
+    pub cols: Vec<u16>,
+    /// See [`SparsePlan::diag`].
+    pub diag: Vec<u32>,
+    /// See [`SparsePlan::dw_pos`].
+    pub dw_pos: Vec<u32>,
+    /// See [`SparsePlan::dwdot_pos`].
+    pub dwdot_pos: Vec<u32>,
 }
 
 impl TapeDae {
@@ -155,6 +177,7 @@ impl TapeDae {
             dw_pattern,
             dwdot_pattern,
             constant_jacobian,
+            plan: None,
             scratch: vec_of(size),
         }
     }
@@ -215,6 +238,39 @@ impl Dae for TapeDae {
         for (o, s) in f.iter_mut().zip(&self.residual.outputs) {
             *o = self.scratch[*s as usize];
         }
+    }
+    fn jacobian_values(
+        &mut self,
+        t: f64,
+        w: &[f64],
+        wdot: &[f64],
+        k: &[f64],
+        dw: &mut [f64],
+        dwdot: &mut [f64],
+    ) -> bool {
+        self.load(t, w, wdot, k);
+        self.jacobian.run(&mut self.scratch);
+        let nw = self.dw_pattern.len();
+        for (i, s) in self.jacobian.outputs.iter().enumerate() {
+            let v = self.scratch[*s as usize];
+            if i < nw {
+                dw[i] = v;
+            } else {
+                dwdot[i - nw] = v;
+            }
+        }
+        true
+    }
+    fn sparse_plan(&self) -> Option<SparsePlan<'_>> {
+        self.plan.as_ref().map(|p| SparsePlan {
+            row_perm: &p.row_perm,
+            col_perm: &p.col_perm,
+            row_ptr: &p.row_ptr,
+            cols: &p.cols,
+            diag: &p.diag,
+            dw_pos: &p.dw_pos,
+            dwdot_pos: &p.dwdot_pos,
+        })
     }
     fn jacobians(
         &mut self,
