@@ -191,6 +191,16 @@ fn formulation_type(
         quote! { f[#i] }
     });
     let ndw = dw_pattern.len();
+    // Large bodies are kept out of line: inlined into every monomorphized integrator path
+    // they multiply the code LLVM optimizes (release builds of big models took minutes).
+    let inline = |p: &Program| {
+        if p.len() > 200 {
+            quote! { #[inline(never)] }
+        } else {
+            quote! { #[inline] }
+        }
+    };
+    let (inline_res, inline_jac) = (inline(&residual), inline(&jacobian));
     let values_body = render(&jacobian, &sources, |i| {
         if i < ndw {
             let at = Literal::usize_unsuffixed(i);
@@ -312,7 +322,7 @@ fn formulation_type(
 
             /// `f ← F(t, w, ẇ, k)`.
             #[allow(unused_variables, clippy::all)]
-            #[inline]
+            #inline_res
             pub fn eval_residual(&self, t: f64, w: &[f64], wdot: &[f64], k: &[f64], f: &mut [f64]) {
                 #residual_body
             }
@@ -320,14 +330,14 @@ fn formulation_type(
                         /// The Jacobians' pattern entries only: `dwv` in `SPARSITY_DW` order, `dwdv` in
             /// `SPARSITY_DWDOT` order.
             #[allow(unused_variables, clippy::all)]
-            #[inline]
+            #inline_jac
             pub fn eval_jacobian_values(&self, t: f64, w: &[f64], wdot: &[f64], k: &[f64], dwv: &mut [f64], dwdv: &mut [f64]) {
                 #values_body
             }
 
             /// `dw ← ∂F/∂w`, `dwdot ← ∂F/∂ẇ`, dense row-major N×N.
             #[allow(unused_variables, clippy::all)]
-            #[inline]
+            #inline_jac
             pub fn eval_jacobians(&self, t: f64, w: &[f64], wdot: &[f64], k: &[f64], dw: &mut [f64], dwdot: &mut [f64]) {
                 for x in dw[..#nn].iter_mut() { *x = 0.0; }
                 for x in dwdot[..#nn].iter_mut() { *x = 0.0; }
