@@ -111,10 +111,8 @@ pub fn run(args: &Args) -> Result<(), String> {
         ));
     }
     // The input is continuous only if s ≥ r (DESIGN.md, "Trajectories").
-    if let Ok(a) = servo_model::analyze(&model, &overrides)
-        && let Some(r) = &a.relative_degree
-    {
-        for ((o, tr), ri) in model.outputs.iter().zip(&trajectories).zip(r) {
+    if let Ok(Some(r)) = servo_model::relative_degree(&model, &overrides) {
+        for ((o, tr), ri) in model.outputs.iter().zip(&trajectories).zip(&r) {
             if tr.s < *ri {
                 eprintln!(
                     "warning: the trajectory of `{}` has s = {} below the relative degree {ri}: the computed input will not be continuous",

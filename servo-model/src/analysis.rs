@@ -557,6 +557,21 @@ fn relative_degrees(model: &mut Model) -> Result<(Vec<Option<usize>>, usize), An
     Ok((degrees, rank))
 }
 
+/// The vector relative degree at the given parameter values alone (cheaper than
+/// [`analyze`], which also linearizes): `None` where the decoupling matrix is singular.
+pub fn relative_degree(
+    model: &Model,
+    overrides: &HashMap<Symbol, ExprId>,
+) -> Result<Option<Vec<usize>>, AnalysisError> {
+    let values = model.parameter_values(overrides);
+    let mut m = model.at_values(&values);
+    let (degrees, rank) = relative_degrees(&mut m)?;
+    Ok(
+        (degrees.iter().all(Option::is_some) && rank == m.outputs.len())
+            .then(|| degrees.iter().map(|r| r.unwrap_or(0)).collect()),
+    )
+}
+
 // ---- index reduction ----------------------------------------------------------------------
 
 /// The rank of `j` at a pseudo-random point (all free symbols in [0.3, 1.7], fixed seed), or

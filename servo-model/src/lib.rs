@@ -22,7 +22,7 @@ pub mod tape;
 
 pub use analysis::{
     Analysis, AnalysisError, Realization, add_symbolic_transfer_function, analyze, coupling_matrix,
-    transfer_function,
+    relative_degree, transfer_function,
 };
 pub use diagnostic::{Diagnostic, Diagnostics};
 pub use emit::{EmitError, codegen_source, emit_model};
