@@ -1,13 +1,15 @@
 //! How long `servo_model!` takes to expand: the macro's whole work (parse, lower, analyse,
 //! formulate, differentiate, compile programs, emit tokens) on the chain of `models/chain.servo`
 //! for several f, median of repeated runs. Prints one line per size:
-//! `chain f=16 expand_ms=<median> tokens=<emitted tokens>`.
+//! `chain f=16 expand_ms=<median> tokens=<emitted tokens>`. With `collocated` among the
+//! arguments it expands `models/chain_collocated.servo` instead (lines `chain_collocated f=…`).
 //!
-//! `cargo run --release -p servo-model --example expansion_time [-- 2 4 16 32]`
+//! `cargo run --release -p servo-model --example expansion_time [-- [collocated] 2 4 16 32]`
 use std::str::FromStr;
 use std::time::Instant;
 
 fn main() {
+    let collocated = std::env::args().skip(1).any(|a| a == "collocated");
     let sizes: Vec<usize> = {
         let args: Vec<usize> = std::env::args()
             .skip(1)
@@ -19,7 +21,18 @@ fn main() {
             args
         }
     };
-    let template = include_str!("../../models/chain.servo");
+    let (label, template) = if collocated {
+        (
+            "chain_collocated",
+            include_str!("../../models/chain_collocated.servo"),
+        )
+    } else {
+        ("chain", include_str!("../../models/chain.servo"))
+    };
+    assert!(
+        template.contains("const f = 2;"),
+        "the template declares `const f = 2;`"
+    );
     for f in sizes {
         let src = template.replace("const f = 2;", &format!("const f = {f};"));
         let tokens = match proc_macro2::TokenStream::from_str(&src) {
@@ -40,7 +53,7 @@ fn main() {
         }
         times.sort_by(f64::total_cmp);
         println!(
-            "chain f={f} expand_ms={:.1} tokens={count} runs={runs}",
+            "{label} f={f} expand_ms={:.1} tokens={count} runs={runs}",
             times[times.len() / 2]
         );
     }
