@@ -1,0 +1,856 @@
+//! Time per implicit-Euler step of the generated inverse models, of the same formulations
+//! through the run-time tape, and of a hand-written mass-on-car (issue 7).
+//!
+//! `cargo run --release -p models --example step_timing [-- [--reps N] [FILTER ...]]`
+//!
+//! Every case is a whole run of 1000 implicit-Euler steps (Δt = 0.01, Newton ≤ 10 iterations,
+//! tolerance 1e-10: [`NewtonOptions::default`]) of `Integrator::step_with` with a smoothstep
+//! reference. Every case gets 3 warm-up runs; then `--reps` (default 31) rounds each time one
+//! run of every case, so the repetitions of a case are spread over the whole measurement
+//! (a transient disturbance of the machine spoils a few repetitions of many cases, which the
+//! median discards) and every ratio (generated / hand-written, tape / generated) compares
+//! cases measured in the same rounds.
+//! The consistent initial values (the static equilibrium at z_d(0), seed Sect. 3.3) are
+//! computed in every run but timed separately: they are not in `ns_per_step`.
+//!
+//! Prints on stdout, one line per case,
+//! `<model>/<formulation>[/tape|/hand] ns_per_step=<median> newton_iters_per_step=<mean>`
+//! (`ns_per_step` is the median over the timed runs of run time / 1000), or
+//! `<name> failed: <error>`; then `mass_on_car/original generated/hand ratio=<r>` and the
+//! log–log least-squares slope of `ns_per_step` against f of each collocated-chain family
+//! (`chain_collocated/original slope=<value>`). On stderr: the spread (min, max) of every
+//! case, the median time of its consistent initialization, of one residual evaluation and of
+//! one evaluation of the reference (the parts of a step outside the integrator), whether the
+//! Newton matrix was factored sparse or dense (`Integrator::used_sparse_lu`), the time to build
+//! each tape, and the check of the hand-written model against the generated one.
+//!
+//! FILTER arguments keep only the cases whose name contains one of them
+//! (e.g. `-- chain_collocated`).
+//!
+//! Cases (trajectories after the seed's): the mass-on-car in minimal coordinates (original,
+//! projected, substituted) and in redundant coordinates (original, substituted), z_d from 0.5
+//! to 2.5 m in 10 s, s = 4; the extended mass-on-car at alpha = pi/4, d1 = d2 = 1 (original,
+//! projected, substituted), 1 → 4 m in 15 s, s = 3; the chain f = 2, 4 (original, projected,
+//! substituted), 0 → 2 m in 15 s, s = 2f; the damped chain with the output at the driven mass
+//! (`chain_collocated.servo`, index 3 for every f) for f = 2, 4, 8, 16, 32, 64 (original,
+//! projected, substituted), 0 → 2 m in 15 s, s = 2 (f = 32 and 64 only in `--release`
+//! builds). Each through the generated type and through the tape; the mass-on-car's original
+//! form also by hand (`/hand`, cos α computed once; `/hand_cos`, cos α on every call like the
+//! generated code), on the same `Integrator`.
+
+use std::collections::HashMap;
+use std::f64::consts::FRAC_PI_4;
+use std::hint::black_box;
+use std::time::Instant;
+
+use models::{Chain, ChainCollocated, MassOnCar, MassOnCarExtended, MassOnCarRedundant};
+use servo_model::Kind;
+use servo_runtime::tape::TapeDae;
+use servo_runtime::{
+    Buffers, Dae, FormulationKind, Integrator, Method, NewtonOptions, Smoothstep, Sparsity,
+    Trajectory, consistent_initial_values,
+};
+
+// Sizes beyond the library's defaults (f = 2), from the same files (relative to the models
+// crate).
+servo_derive::servo_model!(file = "chain.servo", const f = 4, name = ChainF4);
+servo_derive::servo_model!(file = "chain_collocated.servo", const f = 4, name = ChainCollocatedF4);
+servo_derive::servo_model!(file = "chain_collocated.servo", const f = 8, name = ChainCollocatedF8);
+servo_derive::servo_model!(file = "chain_collocated.servo", const f = 16, name = ChainCollocatedF16);
+// f = 32 and 64 only in optimized builds: their expansion takes about 4 s and 80 s with the
+// release-built macro (BENCHMARKS.md), and far longer with the unoptimized one that
+// `cargo check`, `cargo clippy` and `cargo test` build, which compile every example. A cfg'd-out
+// macro call is not expanded.
+#[cfg(not(debug_assertions))]
+servo_derive::servo_model!(file = "chain_collocated.servo", const f = 32, name = ChainCollocatedF32);
+#[cfg(not(debug_assertions))]
+servo_derive::servo_model!(file = "chain_collocated.servo", const f = 64, name = ChainCollocatedF64);
+
+const STEPS: usize = 1000;
+const DT: f64 = 0.01;
+const WARMUP: usize = 3;
+const DEFAULT_REPS: usize = 31;
+
+/// The model files, for the tape (the same text the macro reads).
+fn source(file: &str) -> &'static str {
+    match file {
+        "mass_on_car.servo" => include_str!("../mass_on_car.servo"),
+        "mass_on_car_redundant.servo" => include_str!("../mass_on_car_redundant.servo"),
+        "mass_on_car_extended.servo" => include_str!("../mass_on_car_extended.servo"),
+        "chain.servo" => include_str!("../chain.servo"),
+        "chain_collocated.servo" => include_str!("../chain_collocated.servo"),
+        _ => panic!("no source for {file}"),
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// The hand-written reference.
+// ---------------------------------------------------------------------------------------
+
+/// The mass-on-car in minimal coordinates, original formulation (seed Eqs. 4.2–4.5), written
+/// by hand in the conventions of `servo-model/src/formulation.rs`: unknowns
+/// w = [x1, s1, v1, vs, F], k = [z_d],
+///
+/// - F1 = ẋ1 − v1,
+/// - F2 = ṡ1 − vs,
+/// - F3 = (m1 + m2) v̇1 + m2 cos α v̇s − F,
+/// - F4 = m2 cos α v̇1 + m2 v̇s + d vs + k s1,
+/// - F5 = x1 + s1 cos α − z_d.
+///
+/// With `COS_PER_CALL = false`, cos α is computed once at construction (as one would write it
+/// by hand); with `true`, on every call, like the generated code (which evaluates
+/// parameter-only subexpressions per call).
+#[derive(Debug, Clone, Copy)]
+struct HandMassOnCar<const COS_PER_CALL: bool> {
+    m1: f64,
+    m2: f64,
+    k: f64,
+    d: f64,
+    alpha: f64,
+    cos_alpha: f64,
+}
+
+const HAND_DIFFERENTIAL: [bool; 5] = [true, true, true, true, false];
+const HAND_NAMES: [&str; 5] = ["x1", "s1", "der(x1)", "der(s1)", "F"];
+// Row-major, as `Formulation::pattern` (d is a parameter, so (3, 3) is structural).
+const HAND_DW: [(u16, u16); 7] = [(0, 2), (1, 3), (2, 4), (3, 1), (3, 3), (4, 0), (4, 1)];
+const HAND_DWDOT: [(u16, u16); 6] = [(0, 0), (1, 1), (2, 2), (2, 3), (3, 2), (3, 3)];
+
+impl<const COS_PER_CALL: bool> HandMassOnCar<COS_PER_CALL> {
+    /// Seed Table 2: m1 = m2 = 1, k = 5, d = 0, alpha = 0.
+    fn table2() -> Self {
+        let alpha = 0.0f64;
+        HandMassOnCar {
+            m1: 1.0,
+            m2: 1.0,
+            k: 5.0,
+            d: 0.0,
+            alpha,
+            cos_alpha: alpha.cos(),
+        }
+    }
+
+    #[inline]
+    fn c(&self) -> f64 {
+        if COS_PER_CALL {
+            servo_runtime::math::cos(self.alpha)
+        } else {
+            self.cos_alpha
+        }
+    }
+}
+
+impl<const COS_PER_CALL: bool> Dae for HandMassOnCar<COS_PER_CALL> {
+    fn dimension(&self) -> usize {
+        5
+    }
+    fn known_len(&self) -> usize {
+        1
+    }
+    fn kind(&self) -> FormulationKind {
+        FormulationKind::Original
+    }
+    fn differential(&self) -> &[bool] {
+        &HAND_DIFFERENTIAL
+    }
+    fn unknown_name(&self, i: usize) -> &str {
+        HAND_NAMES[i]
+    }
+    fn reference_orders(&self) -> &[usize] {
+        &[0]
+    }
+    fn jacobian_is_constant(&self) -> bool {
+        true
+    }
+    fn sparsity(&self) -> Sparsity<'_> {
+        Sparsity {
+            dw: &HAND_DW,
+            dwdot: &HAND_DWDOT,
+        }
+    }
+    fn residual(&mut self, _t: f64, w: &[f64], wdot: &[f64], k: &[f64], f: &mut [f64]) {
+        let (m1, m2, c) = (self.m1, self.m2, self.c());
+        let (x1, s1, v1, vs, force) = (w[0], w[1], w[2], w[3], w[4]);
+        f[0] = wdot[0] - v1;
+        f[1] = wdot[1] - vs;
+        f[2] = (m1 + m2) * wdot[2] + m2 * c * wdot[3] - force;
+        f[3] = m2 * c * wdot[2] + m2 * wdot[3] + self.d * vs + self.k * s1;
+        f[4] = x1 + s1 * c - k[0];
+    }
+    fn jacobians(
+        &mut self,
+        _t: f64,
+        _w: &[f64],
+        _wdot: &[f64],
+        _k: &[f64],
+        dw: &mut [f64],
+        dwdot: &mut [f64],
+    ) {
+        let (m1, m2, c) = (self.m1, self.m2, self.c());
+        dw[..25].fill(0.0);
+        dwdot[..25].fill(0.0);
+        // ∂F/∂w
+        dw[2] = -1.0; // F1 / v1
+        dw[5 + 3] = -1.0; // F2 / vs
+        dw[2 * 5 + 4] = -1.0; // F3 / F
+        dw[3 * 5 + 1] = self.k; // F4 / s1
+        dw[3 * 5 + 3] = self.d; // F4 / vs
+        dw[4 * 5] = 1.0; // F5 / x1
+        dw[4 * 5 + 1] = c; // F5 / s1
+        // ∂F/∂ẇ
+        dwdot[0] = 1.0;
+        dwdot[5 + 1] = 1.0;
+        dwdot[2 * 5 + 2] = m1 + m2;
+        dwdot[2 * 5 + 3] = m2 * c;
+        dwdot[3 * 5 + 2] = m2 * c;
+        dwdot[3 * 5 + 3] = m2;
+    }
+}
+
+/// The hand-written model against the generated one: residuals and Jacobians at a few
+/// pseudo-random points, and the states after a whole run. Returns the largest deviations.
+fn check_hand() -> Result<(f64, f64), String> {
+    let mut generated = MassOnCar::default().original();
+    let mut hand = HandMassOnCar::<false>::table2();
+    let mut seed: u64 = 7;
+    let mut next = move || {
+        seed = seed
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let mut worst: f64 = 0.0;
+    for _ in 0..20 {
+        let w: Vec<f64> = (0..5).map(|_| next()).collect();
+        let wd: Vec<f64> = (0..5).map(|_| next()).collect();
+        let k = [next()];
+        let (mut f1, mut f2) = ([0.0; 5], [0.0; 5]);
+        generated.residual(0.3, &w, &wd, &k, &mut f1);
+        hand.residual(0.3, &w, &wd, &k, &mut f2);
+        let (mut a1, mut b1, mut a2, mut b2) = ([0.0; 25], [0.0; 25], [0.0; 25], [0.0; 25]);
+        generated.jacobians(0.3, &w, &wd, &k, &mut a1, &mut b1);
+        hand.jacobians(0.3, &w, &wd, &k, &mut a2, &mut b2);
+        for (x, y) in f1
+            .iter()
+            .chain(&a1)
+            .chain(&b1)
+            .zip(f2.iter().chain(&a2).chain(&b2))
+        {
+            worst = worst.max((x - y).abs());
+        }
+    }
+    if generated.sparsity() != hand.sparsity() {
+        return Err("the hand-written sparsity differs from the generated one".into());
+    }
+    let traj = Smoothstep::new(0.5, 2.5, 0.0, 10.0, 4).map_err(|e| e.to_string())?;
+    let mut a = DaeCase::new("generated", generated, traj);
+    let mut b = DaeCase::new("hand", hand, traj);
+    a.run()?;
+    b.run()?;
+    let states = a
+        .w_end
+        .iter()
+        .zip(&b.w_end)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+    Ok((worst, states))
+}
+
+// ---------------------------------------------------------------------------------------
+// Runs and their statistics.
+// ---------------------------------------------------------------------------------------
+
+/// One whole run.
+#[derive(Debug, Clone, Copy)]
+struct Run {
+    /// Consistent initial values, ns.
+    init_ns: f64,
+    /// The 1000 steps, ns per step.
+    step_ns: f64,
+    /// Newton iterations of the 1000 steps.
+    iterations: usize,
+    /// Whether the last step factored the Newton matrix along the model's sparse plan.
+    sparse_lu: bool,
+}
+
+trait Case {
+    fn name(&self) -> &str;
+    fn run(&mut self) -> Result<Run, String>;
+    /// The parts of a step outside the integrator: ns per residual evaluation (at the last
+    /// run's final state) and ns per evaluation of the known signals (the reference).
+    fn parts(&mut self) -> Option<(f64, f64)> {
+        None
+    }
+}
+
+/// A DAE with its reference and its buffers (allocated once, outside the timed region).
+struct DaeCase<D> {
+    name: String,
+    dae: D,
+    traj: Smoothstep,
+    orders: Vec<usize>,
+    real: Vec<f64>,
+    pivots: Vec<usize>,
+    k: Vec<f64>,
+    w: Vec<f64>,
+    w_end: Vec<f64>,
+}
+
+impl<D: Dae + Clone> DaeCase<D> {
+    fn new(name: impl Into<String>, dae: D, traj: Smoothstep) -> DaeCase<D> {
+        let n = dae.dimension();
+        let kn = dae.known_len();
+        DaeCase {
+            name: name.into(),
+            orders: dae.reference_orders().to_vec(),
+            real: vec![0.0; Buffers::real_len(n, kn)],
+            pivots: vec![0; Buffers::pivots_len(n)],
+            k: vec![0.0; kn],
+            w: vec![0.0; n],
+            w_end: vec![0.0; n],
+            dae,
+            traj,
+        }
+    }
+}
+
+/// The known signals at `t`: per output, z_d and its derivatives up to the formulation's
+/// order (every model here has one output, and so one trajectory).
+#[inline]
+fn fill_known(traj: &Smoothstep, orders: &[usize], t: f64, k: &mut [f64]) {
+    let mut at = 0;
+    for d in orders {
+        traj.derivatives(t, &mut k[at..at + d + 1]);
+        at += d + 1;
+    }
+}
+
+impl<D: Dae + Clone> Case for DaeCase<D> {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn run(&mut self) -> Result<Run, String> {
+        let mut dae = self.dae.clone();
+        let options = NewtonOptions::default();
+        if self.orders.iter().map(|d| d + 1).sum::<usize>() != self.k.len() {
+            return Err("the known signals are not one trajectory per output".into());
+        }
+        fill_known(&self.traj, &self.orders, 0.0, &mut self.k);
+        self.w.fill(0.0);
+        let start = Instant::now();
+        consistent_initial_values(
+            &mut dae,
+            0.0,
+            &self.k,
+            &mut self.w,
+            &mut Buffers {
+                real: &mut self.real,
+                pivots: &mut self.pivots,
+            },
+            options,
+        )
+        .map_err(|e| format!("consistent initial values: {e}"))?;
+        let init_ns = start.elapsed().as_nanos() as f64;
+        let mut integrator = Integrator::new(
+            dae,
+            Method::ImplicitEuler,
+            options,
+            0.0,
+            &self.w,
+            Buffers {
+                real: &mut self.real,
+                pivots: &mut self.pivots,
+            },
+        )
+        .map_err(|e| e.to_string())?;
+        let (traj, orders) = (&self.traj, &self.orders[..]);
+        let mut iterations = 0;
+        let start = Instant::now();
+        for _ in 0..STEPS {
+            let stats = integrator
+                .step_with(black_box(DT), |t, out| fill_known(traj, orders, t, out))
+                .map_err(|e| e.to_string())?;
+            iterations += stats.iterations;
+        }
+        let elapsed = start.elapsed().as_nanos() as f64;
+        black_box(integrator.state());
+        self.w_end.copy_from_slice(integrator.state());
+        Ok(Run {
+            init_ns,
+            step_ns: elapsed / STEPS as f64,
+            iterations,
+            sparse_lu: integrator.used_sparse_lu(),
+        })
+    }
+
+    fn parts(&mut self) -> Option<(f64, f64)> {
+        let mut dae = self.dae.clone();
+        let n = self.w_end.len();
+        let (wdot, mut f, mut k) = (vec![0.0; n], vec![0.0; n], self.k.clone());
+        let (mut residual, mut reference) = (Vec::new(), Vec::new());
+        for _ in 0..5 {
+            let start = Instant::now();
+            for i in 0..STEPS {
+                fill_known(&self.traj, &self.orders, black_box(i as f64 * DT), &mut k);
+                black_box(&mut k);
+            }
+            reference.push(start.elapsed().as_nanos() as f64 / STEPS as f64);
+            fill_known(&self.traj, &self.orders, 5.0, &mut k);
+            let start = Instant::now();
+            for _ in 0..STEPS {
+                dae.residual(
+                    black_box(5.0),
+                    black_box(&self.w_end),
+                    black_box(&wdot),
+                    black_box(&k),
+                    &mut f,
+                );
+                black_box(&mut f);
+            }
+            residual.push(start.elapsed().as_nanos() as f64 / STEPS as f64);
+        }
+        Some((median(&mut residual), median(&mut reference)))
+    }
+}
+
+/// A case that could not be set up (e.g. a tape that failed to build).
+struct Broken {
+    name: String,
+    error: String,
+}
+
+impl Case for Broken {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn run(&mut self) -> Result<Run, String> {
+        Err(self.error.clone())
+    }
+}
+
+/// The summary of one case.
+#[derive(Debug, Clone)]
+struct Stats {
+    name: String,
+    ns_per_step: f64,
+    min: f64,
+    max: f64,
+    init_ns: f64,
+    iters_per_step: f64,
+    residual_ns: f64,
+    reference_ns: f64,
+    sparse_lu: bool,
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        (v[n / 2 - 1] + v[n / 2]) / 2.0
+    }
+}
+
+/// Warm up every case, then time `reps` rounds, each of one run of every case: the
+/// repetitions of a case are spread over the whole measurement, so a disturbance of the
+/// machine (other builds on 2 cores) spoils a few repetitions of many cases, which the median
+/// discards, rather than all repetitions of one case.
+fn measure(cases: &mut [Box<dyn Case>], reps: usize) -> Vec<Result<Stats, String>> {
+    let mut failed: Vec<Option<String>> = vec![None; cases.len()];
+    for (c, fail) in cases.iter_mut().zip(failed.iter_mut()) {
+        for _ in 0..WARMUP {
+            if let Err(e) = c.run() {
+                *fail = Some(e);
+                break;
+            }
+        }
+    }
+    let mut runs: Vec<Vec<Run>> = vec![Vec::with_capacity(reps); cases.len()];
+    for _ in 0..reps {
+        for ((c, fail), r) in cases.iter_mut().zip(failed.iter_mut()).zip(runs.iter_mut()) {
+            if fail.is_some() {
+                continue;
+            }
+            match c.run() {
+                Ok(run) => r.push(run),
+                Err(e) => *fail = Some(e),
+            }
+        }
+    }
+    cases
+        .iter_mut()
+        .zip(failed)
+        .zip(runs)
+        .map(|((c, fail), runs)| {
+            if let Some(e) = fail {
+                return Err(e);
+            }
+            let mut step: Vec<f64> = runs.iter().map(|r| r.step_ns).collect();
+            let mut init: Vec<f64> = runs.iter().map(|r| r.init_ns).collect();
+            let iterations: usize = runs.iter().map(|r| r.iterations).sum();
+            let ns_per_step = median(&mut step);
+            let (residual_ns, reference_ns) = c.parts().unwrap_or((f64::NAN, f64::NAN));
+            Ok(Stats {
+                name: c.name().to_owned(),
+                ns_per_step,
+                min: step[0],
+                max: step[step.len() - 1],
+                init_ns: median(&mut init),
+                iters_per_step: iterations as f64 / (runs.len() * STEPS) as f64,
+                residual_ns,
+                reference_ns,
+                sparse_lu: runs.iter().all(|r| r.sparse_lu),
+            })
+        })
+        .collect()
+}
+
+// ---------------------------------------------------------------------------------------
+// The cases.
+// ---------------------------------------------------------------------------------------
+
+/// The run-time tape of `file` (with `consts` sizes and `params` overrides, exact constant
+/// expressions) in formulation `kind`, as the CLI builds it (servo-cli/src/solve.rs).
+fn tape(
+    file: &str,
+    consts: &[(&str, i64)],
+    params: &[(&str, &str)],
+    kind: Kind,
+) -> Result<TapeDae, String> {
+    let src = source(file);
+    let sizes: HashMap<String, i64> = consts.iter().map(|(n, v)| (n.to_string(), *v)).collect();
+    let mut models = servo_model::compile_source(src, &sizes).map_err(|d| d.render(file, src))?;
+    if models.len() != 1 {
+        return Err(format!("{file}: expected one model"));
+    }
+    let mut model = models.remove(0);
+    let mut overrides = HashMap::new();
+    for (name, value) in params {
+        let symbol = model
+            .parameter(name)
+            .map(|p| p.symbol)
+            .ok_or_else(|| format!("{file}: no parameter `{name}`"))?;
+        let v = servo_model::constant_value(&mut model.cas, value)?;
+        overrides.insert(symbol, v);
+    }
+    let form = servo_model::formulate(&mut model, kind).map_err(|e| e.to_string())?;
+    servo_model::tape::build(&mut model, &form, &overrides).map_err(|e| e.to_string())
+}
+
+/// One model and formulation: the generated type, the tape of the same file, and optional
+/// extra cases (the hand-written model), measured interleaved.
+struct Group {
+    name: String,
+    generated: Box<dyn Case>,
+    tape: Box<dyn FnOnce() -> Result<TapeDae, String>>,
+    traj: Smoothstep,
+    extra: Vec<Box<dyn Case>>,
+}
+
+fn group<D: Dae + Clone + 'static>(
+    name: &str,
+    dae: D,
+    traj: Smoothstep,
+    tape_of: impl FnOnce() -> Result<TapeDae, String> + 'static,
+) -> Group {
+    Group {
+        name: name.to_owned(),
+        generated: Box::new(DaeCase::new(name, dae, traj)),
+        tape: Box::new(tape_of),
+        traj,
+        extra: Vec::new(),
+    }
+}
+
+fn smoothstep(z0: f64, z1: f64, tf: f64, s: usize) -> Smoothstep {
+    Smoothstep::new(z0, z1, 0.0, tf, s).expect("a valid smoothstep")
+}
+
+/// `Kind` and the suffix of its case name.
+const FORMS: [(Kind, &str); 3] = [
+    (Kind::Original, "original"),
+    (Kind::Projected, "projected"),
+    (Kind::Substituted, "substituted"),
+];
+
+/// Every group, in print order. The formulation types are chosen by a macro, since each
+/// (model, formulation) is its own type.
+fn groups() -> Vec<Group> {
+    let mut out = Vec::new();
+    // Mass-on-car, minimal coordinates (Table 2 defaults), 0.5 → 2.5 m in 10 s, s = 4.
+    let moc = smoothstep(0.5, 2.5, 10.0, 4);
+    let p = MassOnCar::default();
+    for (kind, form) in FORMS {
+        let name = format!("mass_on_car/{form}");
+        let t = move || tape("mass_on_car.servo", &[], &[], kind);
+        let mut g = match kind {
+            Kind::Original => group(&name, p.original(), moc, t),
+            Kind::Projected => group(&name, p.projected(), moc, t),
+            _ => group(&name, p.substituted(), moc, t),
+        };
+        if kind == Kind::Original {
+            g.extra.push(Box::new(DaeCase::new(
+                format!("{name}/hand"),
+                HandMassOnCar::<false>::table2(),
+                moc,
+            )));
+            g.extra.push(Box::new(DaeCase::new(
+                format!("{name}/hand_cos"),
+                HandMassOnCar::<true>::table2(),
+                moc,
+            )));
+        }
+        out.push(g);
+    }
+    // Redundant coordinates: original and substituted (projection does not apply with a
+    // geometric constraint).
+    let p = MassOnCarRedundant::default();
+    for (kind, form) in [FORMS[0], FORMS[2]] {
+        let name = format!("mass_on_car_redundant/{form}");
+        let t = move || tape("mass_on_car_redundant.servo", &[], &[], kind);
+        out.push(match kind {
+            Kind::Original => group(&name, p.original(), moc, t),
+            _ => group(&name, p.substituted(), moc, t),
+        });
+    }
+    // Extended mass-on-car, alpha = pi/4, d1 = d2 = 1; 1 → 4 m in 15 s, s = 3.
+    let ext = smoothstep(1.0, 4.0, 15.0, 3);
+    let p = MassOnCarExtended {
+        alpha: FRAC_PI_4,
+        d1: 1.0,
+        d2: 1.0,
+        ..MassOnCarExtended::default()
+    };
+    for (kind, form) in FORMS {
+        let name = format!("mass_on_car_extended/{form}");
+        let params = [("alpha", "pi/4"), ("d1", "1"), ("d2", "1")];
+        let t = move || tape("mass_on_car_extended.servo", &[], &params, kind);
+        out.push(match kind {
+            Kind::Original => group(&name, p.original(), ext, t),
+            Kind::Projected => group(&name, p.projected(), ext, t),
+            _ => group(&name, p.substituted(), ext, t),
+        });
+    }
+    // The chain (output at the first mass), 0 → 2 m in 15 s, s = 2f (the relative degree).
+    macro_rules! sized {
+        ($out:ident, $prefix:literal, $file:literal, $f:literal, $s:expr, $ty:ty) => {{
+            let traj = smoothstep(0.0, 2.0, 15.0, $s);
+            let p = <$ty>::default();
+            for (kind, form) in FORMS {
+                let name = format!("{}_f{}/{form}", $prefix, $f);
+                let t = move || tape($file, &[("f", $f)], &[], kind);
+                $out.push(match kind {
+                    Kind::Original => group(&name, p.original(), traj, t),
+                    Kind::Projected => group(&name, p.projected(), traj, t),
+                    _ => group(&name, p.substituted(), traj, t),
+                });
+            }
+        }};
+    }
+    sized!(out, "chain", "chain.servo", 2, 4, Chain);
+    sized!(out, "chain", "chain.servo", 4, 8, ChainF4);
+    // The collocated chain, 0 → 2 m in 15 s, s = 2 (r = 2 for every f).
+    sized!(
+        out,
+        "chain_collocated",
+        "chain_collocated.servo",
+        2,
+        2,
+        ChainCollocated
+    );
+    sized!(
+        out,
+        "chain_collocated",
+        "chain_collocated.servo",
+        4,
+        2,
+        ChainCollocatedF4
+    );
+    sized!(
+        out,
+        "chain_collocated",
+        "chain_collocated.servo",
+        8,
+        2,
+        ChainCollocatedF8
+    );
+    sized!(
+        out,
+        "chain_collocated",
+        "chain_collocated.servo",
+        16,
+        2,
+        ChainCollocatedF16
+    );
+    #[cfg(not(debug_assertions))]
+    {
+        sized!(
+            out,
+            "chain_collocated",
+            "chain_collocated.servo",
+            32,
+            2,
+            ChainCollocatedF32
+        );
+        sized!(
+            out,
+            "chain_collocated",
+            "chain_collocated.servo",
+            64,
+            2,
+            ChainCollocatedF64
+        );
+    }
+    #[cfg(debug_assertions)]
+    eprintln!("# chain_collocated f = 32, 64: only in --release builds");
+    out
+}
+
+/// Least-squares slope of ln y against ln x.
+fn loglog_slope(points: &[(f64, f64)]) -> f64 {
+    let n = points.len() as f64;
+    let (sx, sy) = points
+        .iter()
+        .fold((0.0, 0.0), |(a, b), (x, y)| (a + x.ln(), b + y.ln()));
+    let (mx, my) = (sx / n, sy / n);
+    let (mut num, mut den) = (0.0, 0.0);
+    for (x, y) in points {
+        num += (x.ln() - mx) * (y.ln() - my);
+        den += (x.ln() - mx) * (x.ln() - mx);
+    }
+    num / den
+}
+
+fn main() {
+    let mut reps = DEFAULT_REPS;
+    let mut filters: Vec<String> = Vec::new();
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        if a == "--reps" {
+            reps = match args.next().and_then(|v| v.parse().ok()) {
+                Some(r) if r >= 1 => r,
+                _ => {
+                    eprintln!("error: --reps takes a positive integer");
+                    std::process::exit(2);
+                }
+            };
+        } else {
+            filters.push(a);
+        }
+    }
+    let wanted = |name: &str| filters.is_empty() || filters.iter().any(|f| name.contains(f));
+
+    eprintln!(
+        "# {STEPS} implicit-Euler steps per run, dt = {DT}, Newton <= 10 iterations (tol 1e-10); \
+         {WARMUP} warm-up runs, then {reps} rounds of one timed run of every case"
+    );
+    if wanted("mass_on_car/original/hand") {
+        match check_hand() {
+            Ok((at_points, after_run)) => eprintln!(
+                "# check: hand-written vs generated mass_on_car/original: max |difference| of F \
+                 and Jacobians at 20 points {at_points:.1e}, of the states after {STEPS} steps \
+                 {after_run:.1e}"
+            ),
+            Err(e) => eprintln!("# check: hand-written vs generated failed: {e}"),
+        }
+    }
+
+    // Every case first (the tapes are built here), then all of them measured together.
+    let mut cases: Vec<Box<dyn Case>> = Vec::new();
+    for g in groups() {
+        let tape_name = format!("{}/tape", g.name);
+        if wanted(&g.name) {
+            cases.push(g.generated);
+        }
+        if wanted(&tape_name) {
+            let start = Instant::now();
+            match (g.tape)() {
+                Ok(t) => {
+                    eprintln!(
+                        "# {tape_name}: formulated and built in {:.1} ms \
+                         ({} residual and {} Jacobian instructions)",
+                        start.elapsed().as_secs_f64() * 1e3,
+                        t.residual.instrs.len(),
+                        t.jacobian.instrs.len()
+                    );
+                    cases.push(Box::new(DaeCase::new(tape_name.clone(), t, g.traj)));
+                }
+                Err(e) => cases.push(Box::new(Broken {
+                    name: tape_name.clone(),
+                    error: format!("building the tape: {e}"),
+                })),
+            }
+        }
+        cases.extend(g.extra.into_iter().filter(|c| wanted(c.name())));
+    }
+    let names: Vec<String> = cases.iter().map(|c| c.name().to_owned()).collect();
+    let mut results: Vec<Stats> = Vec::new();
+    for (name, r) in names.iter().zip(measure(&mut cases, reps)) {
+        match r {
+            Ok(s) => {
+                println!(
+                    "{} ns_per_step={:.1} newton_iters_per_step={:.3}",
+                    s.name, s.ns_per_step, s.iters_per_step
+                );
+                eprintln!(
+                    "#   {}: min {:.1} max {:.1} ns/step; consistent initial values {:.0} ns; \
+                     one residual {:.1} ns, one reference evaluation {:.1} ns; {} LU",
+                    s.name,
+                    s.min,
+                    s.max,
+                    s.init_ns,
+                    s.residual_ns,
+                    s.reference_ns,
+                    if s.sparse_lu { "sparse" } else { "dense" }
+                );
+                results.push(s);
+            }
+            Err(e) => println!("{name} failed: {e}"),
+        }
+    }
+
+    let get = |name: &str| results.iter().find(|s| s.name == name);
+    if let (Some(g), Some(h)) = (
+        get("mass_on_car/original"),
+        get("mass_on_car/original/hand"),
+    ) {
+        println!(
+            "mass_on_car/original generated/hand ratio={:.3}",
+            g.ns_per_step / h.ns_per_step
+        );
+    }
+    if let (Some(g), Some(h)) = (
+        get("mass_on_car/original"),
+        get("mass_on_car/original/hand_cos"),
+    ) {
+        println!(
+            "mass_on_car/original generated/hand_cos ratio={:.3}",
+            g.ns_per_step / h.ns_per_step
+        );
+    }
+    for (_, form) in FORMS {
+        for suffix in ["", "/tape"] {
+            let points: Vec<(f64, f64)> = [2, 4, 8, 16, 32, 64]
+                .iter()
+                .filter_map(|f| {
+                    get(&format!("chain_collocated_f{f}/{form}{suffix}"))
+                        .map(|s| (*f as f64, s.ns_per_step))
+                })
+                .collect();
+            if points.len() >= 2 {
+                let sizes: Vec<String> = points.iter().map(|(f, _)| f.to_string()).collect();
+                if points.len() < 6 {
+                    eprintln!(
+                        "# chain_collocated/{form}{suffix}: slope over f = {} only",
+                        sizes.join(", ")
+                    );
+                }
+                println!(
+                    "chain_collocated/{form}{suffix} slope={:.3}",
+                    loglog_slope(&points)
+                );
+            }
+        }
+    }
+}
