@@ -538,8 +538,8 @@ fn tape(
     servo_model::tape::build(&mut model, &form, &overrides).map_err(|e| e.to_string())
 }
 
-/// One model and formulation: the generated type, the tape of the same file, and optional
-/// extra cases (the hand-written model), measured interleaved.
+/// One model and formulation: the generated type, the tape of the same file (built when the
+/// case is wanted), and optional extra cases (the hand-written model).
 struct Group {
     name: String,
     generated: Box<dyn Case>,
@@ -651,56 +651,26 @@ fn groups() -> Vec<Group> {
     sized!(out, "chain", "chain.servo", 2, 4, Chain);
     sized!(out, "chain", "chain.servo", 4, 8, ChainF4);
     // The collocated chain, 0 → 2 m in 15 s, s = 2 (r = 2 for every f).
-    sized!(
-        out,
-        "chain_collocated",
-        "chain_collocated.servo",
-        2,
-        2,
-        ChainCollocated
-    );
-    sized!(
-        out,
-        "chain_collocated",
-        "chain_collocated.servo",
-        4,
-        2,
-        ChainCollocatedF4
-    );
-    sized!(
-        out,
-        "chain_collocated",
-        "chain_collocated.servo",
-        8,
-        2,
-        ChainCollocatedF8
-    );
-    sized!(
-        out,
-        "chain_collocated",
-        "chain_collocated.servo",
-        16,
-        2,
-        ChainCollocatedF16
-    );
+    macro_rules! collocated {
+        ($f:literal, $ty:ty) => {
+            sized!(
+                out,
+                "chain_collocated",
+                "chain_collocated.servo",
+                $f,
+                2,
+                $ty
+            )
+        };
+    }
+    collocated!(2, ChainCollocated);
+    collocated!(4, ChainCollocatedF4);
+    collocated!(8, ChainCollocatedF8);
+    collocated!(16, ChainCollocatedF16);
     #[cfg(not(debug_assertions))]
     {
-        sized!(
-            out,
-            "chain_collocated",
-            "chain_collocated.servo",
-            32,
-            2,
-            ChainCollocatedF32
-        );
-        sized!(
-            out,
-            "chain_collocated",
-            "chain_collocated.servo",
-            64,
-            2,
-            ChainCollocatedF64
-        );
+        collocated!(32, ChainCollocatedF32);
+        collocated!(64, ChainCollocatedF64);
     }
     #[cfg(debug_assertions)]
     eprintln!("# chain_collocated f = 32, 64: only in --release builds");
