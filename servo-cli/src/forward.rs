@@ -107,6 +107,45 @@ pub fn simulate(
     (sim, None)
 }
 
+/// [`simulate`] under the inputs of a CSV table (a `t` column and one column per input), from
+/// its first row's state; `shown` names the table in errors.
+pub fn simulate_table(
+    model: &mut Model,
+    overrides: &HashMap<Symbol, ExprId>,
+    csv: &crate::simulate::Csv,
+    shown: &str,
+    substeps: usize,
+) -> Result<(Simulation, Option<String>), String> {
+    let tcol = csv
+        .column("t")
+        .ok_or_else(|| format!("error: {shown} has no `t` column"))?;
+    let mut icols = Vec::new();
+    for u in model.names(&model.inputs) {
+        icols.push(
+            csv.column(&u)
+                .ok_or_else(|| format!("error: {shown} has no column for the input `{u}`"))?,
+        );
+    }
+    if csv.rows.len() < 2 {
+        return Err(format!("error: {shown} needs at least two rows"));
+    }
+    let times: Vec<f64> = csv.rows.iter().map(|r| r[tcol]).collect();
+    let inputs: Vec<Vec<f64>> = csv
+        .rows
+        .iter()
+        .map(|r| icols.iter().map(|c| r[*c]).collect())
+        .collect();
+    let initial: HashMap<String, f64> = csv
+        .header
+        .iter()
+        .cloned()
+        .zip(csv.rows[0].iter().copied())
+        .collect();
+    Ok(simulate(
+        model, overrides, &times, &inputs, &initial, substeps,
+    ))
+}
+
 fn empty() -> Simulation {
     Simulation {
         unknown_names: Vec::new(),

@@ -2,7 +2,6 @@
 //! columns of a solve's CSV (linear interpolation), from its first row's state. Prints how
 //! closely the outputs follow the solve's outputs (the forward check).
 
-use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -91,39 +90,8 @@ pub fn run(args: &Args) -> Result<(), String> {
     let text = std::fs::read_to_string(&args.inputs)
         .map_err(|e| format!("error: cannot read {shown}: {e}"))?;
     let csv = Csv::parse(&text, &shown)?;
-    let tcol = csv
-        .column("t")
-        .ok_or_else(|| format!("error: {shown} has no `t` column"))?;
-    let mut icols = Vec::new();
-    for u in model.names(&model.inputs) {
-        icols.push(
-            csv.column(&u)
-                .ok_or_else(|| format!("error: {shown} has no column for the input `{u}`"))?,
-        );
-    }
-    if csv.rows.len() < 2 {
-        return Err(format!("error: {shown} needs at least two rows"));
-    }
-    let times: Vec<f64> = csv.rows.iter().map(|r| r[tcol]).collect();
-    let inputs: Vec<Vec<f64>> = csv
-        .rows
-        .iter()
-        .map(|r| icols.iter().map(|c| r[*c]).collect())
-        .collect();
-    let initial: HashMap<String, f64> = csv
-        .header
-        .iter()
-        .cloned()
-        .zip(csv.rows[0].iter().copied())
-        .collect();
-    let (sim, error) = crate::forward::simulate(
-        &mut model,
-        &overrides,
-        &times,
-        &inputs,
-        &initial,
-        args.substeps.max(1),
-    );
+    let (sim, error) =
+        crate::forward::simulate_table(&mut model, &overrides, &csv, &shown, args.substeps.max(1))?;
     let mut out = String::new();
     let mut header = vec!["t".to_owned()];
     header.extend(sim.unknown_names.iter().cloned());

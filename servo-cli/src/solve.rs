@@ -443,27 +443,7 @@ fn verify(
     trajectories: &[Smoothstep],
 ) -> Result<(), String> {
     let table = crate::simulate::Csv::parse(csv, "the solution")?;
-    let t = table.column("t").unwrap_or(0);
-    let mut icols = Vec::new();
-    for u in model.names(&model.inputs) {
-        match table.column(&u) {
-            Some(c) => icols.push(c),
-            None => return Ok(()),
-        }
-    }
-    let times: Vec<f64> = table.rows.iter().map(|r| r[t]).collect();
-    let inputs: Vec<Vec<f64>> = table
-        .rows
-        .iter()
-        .map(|r| icols.iter().map(|c| r[*c]).collect())
-        .collect();
-    let initial: HashMap<String, f64> = table
-        .header
-        .iter()
-        .cloned()
-        .zip(table.rows[0].iter().copied())
-        .collect();
-    let (sim, error) = crate::forward::simulate(model, overrides, &times, &inputs, &initial, 4);
+    let (sim, error) = crate::forward::simulate_table(model, overrides, &table, "the solution", 4)?;
     let mut worst: f64 = 0.0;
     let mut zd = [0.0];
     for (tk, _, z) in &sim.rows {
