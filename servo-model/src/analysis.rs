@@ -525,9 +525,10 @@ fn jacobian(cas: &mut Cas, rows: &[ExprId], vars: &[Symbol]) -> Matrix {
 
 // ---- relative degree ----------------------------------------------------------------------
 
-/// Per output, the relative degree (or `None` if no input appears within `dim x`
-/// derivatives), and the decoupling matrix's generic rank.
-fn relative_degrees(model: &mut Model) -> Result<(Vec<Option<usize>>, usize), AnalysisError> {
+/// The vector relative degree of a model already at its parameter values: per output, the
+/// first derivative an input appears in (within `dim x`), provided every output has one and
+/// the decoupling matrix has full generic rank; `None` otherwise.
+fn vector_relative_degree(model: &mut Model) -> Result<Option<Vec<usize>>, AnalysisError> {
     let a = accelerations_eliminated(model)?;
     let mut flow = state_flow(model, &a);
     let dim = 2 * model.coordinates.len() + model.states.len();
@@ -554,7 +555,10 @@ fn relative_degrees(model: &mut Model) -> Result<(Vec<Option<usize>>, usize), An
         let m = Matrix::from_rows(rows)?;
         model.cas.rank(&m)
     };
-    Ok((degrees, rank))
+    Ok(
+        (degrees.iter().all(Option::is_some) && rank == model.outputs.len())
+            .then(|| degrees.iter().map(|r| r.unwrap_or(0)).collect()),
+    )
 }
 
 /// The vector relative degree at the given parameter values alone (cheaper than
@@ -565,11 +569,7 @@ pub fn relative_degree(
 ) -> Result<Option<Vec<usize>>, AnalysisError> {
     let values = model.parameter_values(overrides);
     let mut m = model.at_values(&values);
-    let (degrees, rank) = relative_degrees(&mut m)?;
-    Ok(
-        (degrees.iter().all(Option::is_some) && rank == m.outputs.len())
-            .then(|| degrees.iter().map(|r| r.unwrap_or(0)).collect()),
-    )
+    vector_relative_degree(&mut m)
 }
 
 // ---- index reduction ----------------------------------------------------------------------
@@ -1074,12 +1074,7 @@ pub fn analyze(
     };
 
     // Relative degree and index.
-    let (degrees, decoupling_rank) = relative_degrees(&mut m)?;
-    let relative_degree = if degrees.iter().all(Option::is_some) && decoupling_rank == outputs {
-        Some(degrees.iter().map(|r| r.unwrap_or(0)).collect::<Vec<_>>())
-    } else {
-        None
-    };
+    let relative_degree = vector_relative_degree(&mut m)?;
     let (dae_index, hidden) = index_by_reduction(&mut m)?;
     let dim = 2 * m.coordinates.len() + m.states.len();
     let internal_dynamics_dim = dim.saturating_sub(hidden);
