@@ -350,9 +350,7 @@ impl Table {
             .iter()
             .filter_map(|(s, e)| model.cas.eval_constant(*e).map(|v| (*s, v)))
             .collect();
-        let lambdas: Vec<Symbol> = (1..=model.constraints.len())
-            .map(|i| model.cas.symbol(&format!("lambda{i}")))
-            .collect();
+        let lambdas: Vec<Symbol> = model.multiplier_symbols();
         let mut columns: Vec<Symbol> = model.coordinates.clone();
         columns.extend(&model.velocities);
         columns.extend(&model.states);

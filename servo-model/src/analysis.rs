@@ -441,12 +441,6 @@ fn state_flow(model: &mut Model, accelerations: &[ExprId]) -> Flow {
     }
 }
 
-fn multiplier_symbols(model: &mut Model) -> Vec<Symbol> {
-    (1..=model.constraints.len())
-        .map(|i| model.cas.symbol(&format!("lambda{i}")))
-        .collect()
-}
-
 /// a = M⁻¹(q + C_gᵀλ + B u), λ as unknowns (for the index reduction).
 fn accelerations_with_multipliers(
     model: &mut Model,
@@ -608,7 +602,7 @@ fn sampled_rank(cas: &Cas, j: &Matrix) -> Option<usize> {
 
 /// The differentiation index and the number of hidden (state-only) constraints.
 fn index_by_reduction(model: &mut Model) -> Result<(usize, usize), AnalysisError> {
-    let lambdas = multiplier_symbols(model);
+    let lambdas = model.multiplier_symbols();
     let a = accelerations_with_multipliers(model, &lambdas)?;
     let mut flow = state_flow(model, &a);
     let mut mu = model.inputs.clone();
@@ -993,7 +987,7 @@ pub fn transfer_function(
             "the model is nonlinear: its transfer function depends on the operating point (use `analyze`, which linearizes about the equilibrium)".to_owned(),
         ));
     }
-    let lambdas = multiplier_symbols(&mut m);
+    let lambdas = m.multiplier_symbols();
     let tf = linear_pencil(&mut m, &lambdas, &HashMap::new())?;
     Ok((m, tf))
 }
@@ -1093,7 +1087,7 @@ pub fn analyze(
     }
 
     // The equilibrium, P there, the linearization.
-    let lambdas = multiplier_symbols(&mut m);
+    let lambdas = m.multiplier_symbols();
     let mut equilibrium_outputs = 0.0;
     let eq = match equilibrium(&mut m, &lambdas, &p) {
         Ok((eq, target)) => {

@@ -184,12 +184,6 @@ fn dot(cas: &mut Cas, s: Symbol) -> Symbol {
     cas.symbol(&name)
 }
 
-fn multipliers(model: &mut Model) -> Vec<Symbol> {
-    (1..=model.constraints.len())
-        .map(|i| model.cas.symbol(&format!("lambda{i}")))
-        .collect()
-}
-
 /// `z_d`, `z_d'`, … up to `order` for every output, in the k layout.
 fn references(model: &mut Model, order: usize) -> (Vec<Symbol>, Vec<Vec<Symbol>>) {
     let mut flat = Vec::new();
@@ -335,7 +329,7 @@ fn original(model: &mut Model) -> Result<Formulation, FormulationError> {
             "the model has no outputs (no servo-constraints)".into(),
         ));
     }
-    let lambdas = multipliers(model);
+    let lambdas = model.multiplier_symbols();
     let (known, per) = references(model, 0);
     let mut residual = kinematic_rows(model);
     residual.extend(motion_rows(model, &lambdas));
@@ -527,7 +521,7 @@ fn substituted(model: &mut Model) -> Result<Formulation, FormulationError> {
         let vkdot = dot(cas, model.velocities[k]);
         vdot_map.insert(vkdot, aphi);
     }
-    let lambdas = multipliers(model);
+    let lambdas = model.multiplier_symbols();
     let kin = kinematic_rows(model);
     let mut residual: Vec<ExprId> = rest.iter().map(|&j| kin[j]).collect();
     let mut full = motion_rows(model, &lambdas);
@@ -619,7 +613,7 @@ fn choose_replaced(model: &mut Model) -> Result<Vec<usize>, FormulationError> {
 
 /// The model with the inputs known: `ẏ − v`, `M v̇ − q − C_gᵀλ − B u`, `ẇ − f`, `c_g`.
 fn forward(model: &mut Model) -> Result<Formulation, FormulationError> {
-    let lambdas = multipliers(model);
+    let lambdas = model.multiplier_symbols();
     let mut residual = kinematic_rows(model);
     residual.extend(motion_rows(model, &lambdas));
     residual.extend(state_rows(model));

@@ -120,6 +120,14 @@ impl Model {
             .collect()
     }
 
+    /// The multiplier symbols `lambda1`, `lambda2`, … (one per geometric constraint), the
+    /// names every formulation, the analysis and the CSV use.
+    pub fn multiplier_symbols(&mut self) -> Vec<Symbol> {
+        (1..=self.constraints.len())
+            .map(|i| self.cas.symbol(&format!("lambda{i}")))
+            .collect()
+    }
+
     /// Number of Lagrange multipliers (one per geometric constraint).
     pub fn multipliers(&self) -> usize {
         self.constraints.len()
