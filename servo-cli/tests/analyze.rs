@@ -158,7 +158,8 @@ fn codegen_prints_readable_code() {
         "impl ::servo_runtime::Dae for MassOnCarProjected",
         "impl ::servo_runtime::Dae for MassOnCarSubstituted",
         "impl ::servo_runtime::Dae for MassOnCarForward",
-        "let p_alpha: f64 = self.params.alpha;",
+        "let p_alpha: f64 = params.alpha;",
+        "let inv0: f64 = self.invariants[0];",
     ] {
         assert!(
             stdout.contains(expected),

@@ -9,9 +9,10 @@
 
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
-use servo_cas::{ExprId, Func, Op, Operand, Program, Symbol};
+use servo_cas::{Func, Op, Operand, Program};
 
 use crate::analysis::{Analysis, Realization, analyze};
+use crate::compiled::Compiled;
 use crate::formulation::{Formulation, Kind, available};
 use crate::model::Model;
 
@@ -164,28 +165,40 @@ fn formulation_type(
     let kind = format_ident!("{}", suffix);
     let n = f.dimension();
     let k = f.known.len();
-    // Program inputs: parameters, t, w, ẇ, k (in this order).
-    let mut inputs: Vec<Symbol> = model.parameters.iter().map(|p| p.symbol).collect();
-    inputs.push(model.time);
-    inputs.extend(&f.unknowns);
-    inputs.extend(&f.derivatives);
-    inputs.extend(&f.known);
-    let sources = input_sources(model, f, params);
-    let residual = Program::compile(&mut model.cas, &inputs, &f.residual)
-        .map_err(|e| EmitError(format!("{} / {}: {e}", model.name, f.kind.as_str())))?;
-    let dw_pattern = Formulation::pattern(&model.cas, &f.dw);
-    let dwdot_pattern = Formulation::pattern(&model.cas, &f.dwdot);
-    let mut jac_exprs: Vec<ExprId> = dw_pattern
+    let Compiled {
+        invariants,
+        invariant_exprs,
+        residual,
+        jacobian,
+        dw_pattern,
+        dwdot_pattern,
+        ..
+    } = Compiled::new(model, f)?;
+    let sources = input_sources(model, f, params, invariant_exprs.len());
+    let m = invariant_exprs.len();
+    let invariant_sources: Vec<(Ident, TokenStream)> = sources[..params.len()]
         .iter()
-        .map(|(r, c)| f.dw.get(*r as usize, *c as usize))
+        .zip(params)
+        .map(|((id, _), p)| (id.clone(), quote! { params.#p }))
         .collect();
-    jac_exprs.extend(
-        dwdot_pattern
+    let invariants_body = render(&invariants, &invariant_sources, |i| {
+        let i = Literal::usize_unsuffixed(i);
+        quote! { out[#i] }
+    });
+    let invariants_doc = if m == 0 {
+        "None: no subexpression of the bodies reads only parameters.".to_owned()
+    } else {
+        let list: Vec<String> = invariant_exprs
             .iter()
-            .map(|(r, c)| f.dwdot.get(*r as usize, *c as usize)),
-    );
-    let jacobian = Program::compile(&mut model.cas, &inputs, &jac_exprs)
-        .map_err(|e| EmitError(format!("{} / {}: {e}", model.name, f.kind.as_str())))?;
+            .enumerate()
+            .map(|(i, e)| format!("{i}. `{}`", model.cas.print(*e)))
+            .collect();
+        format!(
+            "The subexpressions of the bodies that read only parameters, evaluated once \
+             per parameter set:\n\n{}",
+            list.join("\n")
+        )
+    };
     let residual_body = render(&residual, &sources, |i| {
         let i = Literal::usize_unsuffixed(i);
         quote! { f[#i] }
@@ -295,12 +308,35 @@ fn formulation_type(
         #[derive(Debug, Clone, Copy, PartialEq)]
         #[allow(non_camel_case_types)]
         pub struct #ty {
-            /// The parameter values.
-            pub params: #model_name,
+            params: #model_name,
+            invariants: [f64; #m],
         }
 
         #[allow(non_snake_case, dead_code, clippy::all)]
         impl #ty {
+            /// The formulation with these parameters.
+            pub fn new(params: #model_name) -> Self {
+                #ty { params, invariants: Self::eval_invariants(&params) }
+            }
+
+            /// The parameter values.
+            pub fn params(&self) -> &#model_name {
+                &self.params
+            }
+
+            /// Change the parameter values (re-evaluates the invariants).
+            pub fn set_params(&mut self, params: #model_name) {
+                *self = Self::new(params);
+            }
+
+            #[doc = #invariants_doc]
+            #[allow(unused_variables, clippy::all)]
+            pub fn eval_invariants(params: &#model_name) -> [f64; #m] {
+                let mut out = [0.0; #m];
+                #invariants_body
+                out
+            }
+
             /// N, the number of unknowns.
             pub const N: usize = #n;
             /// Length of the known-signal vector.
@@ -324,6 +360,9 @@ fn formulation_type(
             #[allow(unused_variables, clippy::all)]
             #inline_res
             pub fn eval_residual(&self, t: f64, w: &[f64], wdot: &[f64], k: &[f64], f: &mut [f64]) {
+                // One length check per slice here lets the compiler drop the per-element
+                // bounds checks below.
+                let (w, wdot, k, f) = (&w[..#n], &wdot[..#n], &k[..#k], &mut f[..#n]);
                 #residual_body
             }
 
@@ -332,6 +371,8 @@ fn formulation_type(
             #[allow(unused_variables, clippy::all)]
             #inline_jac
             pub fn eval_jacobian_values(&self, t: f64, w: &[f64], wdot: &[f64], k: &[f64], dwv: &mut [f64], dwdv: &mut [f64]) {
+                let (w, wdot, k) = (&w[..#n], &wdot[..#n], &k[..#k]);
+                let (dwv, dwdv) = (&mut dwv[..#ndw], &mut dwdv[..#ndwdot]);
                 #values_body
             }
 
@@ -339,8 +380,10 @@ fn formulation_type(
             #[allow(unused_variables, clippy::all)]
             #inline_jac
             pub fn eval_jacobians(&self, t: f64, w: &[f64], wdot: &[f64], k: &[f64], dw: &mut [f64], dwdot: &mut [f64]) {
-                for x in dw[..#nn].iter_mut() { *x = 0.0; }
-                for x in dwdot[..#nn].iter_mut() { *x = 0.0; }
+                let (w, wdot, k) = (&w[..#n], &wdot[..#n], &k[..#k]);
+                let (dw, dwdot) = (&mut dw[..#nn], &mut dwdot[..#nn]);
+                dw.fill(0.0);
+                dwdot.fill(0.0);
                 #jac_body
             }
         }
@@ -373,16 +416,21 @@ fn formulation_type(
     };
     let constructor = quote! {
         #[doc = #ctor_doc]
-        pub fn #ctor(self) -> #ty { #ty { params: self } }
+        pub fn #ctor(self) -> #ty { #ty::new(self) }
     };
     Ok((item, constructor))
 }
 
 /// How each program input is read, and the local it is bound to: parameters from
-/// `self.params` (`p_m1`), then `t` (`time`), `w[i]` (`w_x1`), `wdot[i]` (`dot_x1`), `k[i]`
+/// `self.params` (`p_m1`), the invariants from `self.invariants` (`inv0`), then `t` (`time`), `w[i]` (`w_x1`), `wdot[i]` (`dot_x1`), `k[i]`
 /// (`k_z_d`). Names are the model's, made identifiers (`der(x[1])` → `der_x_1`), so the
 /// generated code reads like the equations.
-fn input_sources(model: &Model, f: &Formulation, params: &[Ident]) -> Vec<(Ident, TokenStream)> {
+fn input_sources(
+    model: &Model,
+    f: &Formulation,
+    params: &[Ident],
+    invariants: usize,
+) -> Vec<(Ident, TokenStream)> {
     let mut taken = std::collections::HashSet::new();
     let mut fresh = |prefix: &str, name: &str| -> Ident {
         let mut base = format!("{prefix}{}", sanitize(name));
@@ -395,6 +443,13 @@ fn input_sources(model: &Model, f: &Formulation, params: &[Ident]) -> Vec<(Ident
         .iter()
         .map(|p| (fresh("p_", &p.to_string()), quote! { self.params.#p }))
         .collect();
+    for i in 0..invariants {
+        let at = Literal::usize_unsuffixed(i);
+        out.push((
+            fresh("inv", &i.to_string()),
+            quote! { self.invariants[#at] },
+        ));
+    }
     out.push((fresh("", "time"), quote! { t }));
     for (i, s) in f.unknowns.iter().enumerate() {
         let at = Literal::usize_unsuffixed(i);

@@ -9,6 +9,7 @@
 
 pub mod analysis;
 pub mod ast;
+pub mod compiled;
 pub mod diagnostic;
 pub mod emit;
 pub mod expand;

@@ -8,6 +8,7 @@ use servo_cas::{ExprId, Func, Op, Operand, Program, Symbol};
 use servo_runtime::FormulationKind;
 use servo_runtime::tape::{Instr, Slot, Tape, TapeDae};
 
+use crate::compiled::Compiled;
 use crate::emit::EmitError;
 use crate::formulation::{Formulation, Kind};
 use crate::model::Model;
@@ -28,34 +29,24 @@ pub fn build(
             .ok_or_else(|| EmitError(format!("parameter `{}` has no finite value", p.name)))?;
         params.push(v);
     }
-    let mut inputs: Vec<Symbol> = model.parameters.iter().map(|p| p.symbol).collect();
-    inputs.push(model.time);
-    inputs.extend(&f.unknowns);
-    inputs.extend(&f.derivatives);
-    inputs.extend(&f.known);
-    let fail =
-        |e: servo_cas::CasError| EmitError(format!("{} / {}: {e}", model.name, f.kind.as_str()));
-    let residual = Program::compile(&mut model.cas, &inputs, &f.residual).map_err(fail)?;
-    let dw_pattern = Formulation::pattern(&model.cas, &f.dw);
-    let dwdot_pattern = Formulation::pattern(&model.cas, &f.dwdot);
-    let mut entries: Vec<ExprId> = dw_pattern
-        .iter()
-        .map(|(r, c)| f.dw.get(*r as usize, *c as usize))
-        .collect();
-    entries.extend(
-        dwdot_pattern
-            .iter()
-            .map(|(r, c)| f.dwdot.get(*r as usize, *c as usize)),
-    );
-    let fail =
-        |e: servo_cas::CasError| EmitError(format!("{} / {}: {e}", model.name, f.kind.as_str()));
-    let jacobian = Program::compile(&mut model.cas, &inputs, &entries).map_err(fail)?;
+    let compiled = Compiled::new(model, f)?;
+    // The tape's parameter slots hold the parameters and then the invariants, which are
+    // the next inputs of the bodies (see `Compiled::inputs`).
+    let invariants = compiled.invariants.eval(&params);
+    params.extend(invariants);
     let kind = match f.kind {
         Kind::Original => FormulationKind::Original,
         Kind::Projected => FormulationKind::Projected,
         Kind::Substituted => FormulationKind::Substituted,
         Kind::Forward => FormulationKind::Forward,
     };
+    let Compiled {
+        residual,
+        jacobian,
+        dw_pattern,
+        dwdot_pattern,
+        ..
+    } = compiled;
     let plan = crate::sparse::plan_for(f.dimension(), &dw_pattern, &dwdot_pattern).map(|p| {
         servo_runtime::tape::OwnedPlan {
             row_perm: p.row_perm,
