@@ -58,20 +58,28 @@ struct Hoister<'a> {
 
 impl Hoister<'_> {
     fn is_invariant(&mut self, cas: &Cas, e: ExprId) -> bool {
-        // Children have smaller ids, so walking the topological order fills the memo
-        // bottom-up without recursion.
-        if let Some(b) = self.invariant.get(&e) {
-            return *b;
-        }
-        for n in cas.topological_order(&[e]) {
+        // Post-order over the nodes not yet known, without recursion (deep DAGs).
+        let mut stack = vec![(e, false)];
+        while let Some((n, expanded)) = stack.pop() {
             if self.invariant.contains_key(&n) {
+                continue;
+            }
+            let children = cas.children(n);
+            if !expanded {
+                stack.push((n, true));
+                stack.extend(
+                    children
+                        .iter()
+                        .filter(|c| !self.invariant.contains_key(c))
+                        .map(|c| (*c, false)),
+                );
                 continue;
             }
             let b = match cas.node(n) {
                 Node::Num(_) | Node::Pi => true,
                 Node::Sym(s) => self.over.contains(s),
                 Node::Undefined => false,
-                _ => cas.children(n).iter().all(|c| self.invariant[c]),
+                _ => children.iter().all(|c| self.invariant[c]),
             };
             self.invariant.insert(n, b);
         }

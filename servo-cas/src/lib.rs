@@ -15,6 +15,7 @@ pub mod number;
 mod order;
 mod parse;
 mod poly;
+mod polydet;
 mod print;
 mod program;
 mod simplify;

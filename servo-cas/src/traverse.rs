@@ -50,6 +50,17 @@ impl Cas {
             .any(|n| self.as_symbol(n) == Some(s))
     }
 
+    /// Whether `e` depends on any symbol of `set`: one walk, however large the set (testing
+    /// the symbols one by one walks `e` once per symbol).
+    pub fn depends_on_any(&self, e: ExprId, set: &HashSet<Symbol>) -> bool {
+        if set.is_empty() || self.is_zero_literal(e) {
+            return false;
+        }
+        self.topological_order(&[e])
+            .into_iter()
+            .any(|n| self.as_symbol(n).is_some_and(|s| set.contains(&s)))
+    }
+
     /// The number of distinct nodes reachable from `roots` (the DAG size).
     pub fn dag_size(&self, roots: &[ExprId]) -> usize {
         self.topological_order(roots).len()

@@ -25,7 +25,7 @@
 //!   G(s); the Rosenbrock determinant `det [S, −B; C, 0]` is the numerator (SISO) or the
 //!   invariant-zero polynomial (MIMO). The zeros are the zero-dynamics eigenvalues.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::fmt;
 
 use nalgebra::DMatrix;
@@ -814,9 +814,8 @@ fn is_linear(model: &mut Model) -> bool {
             exprs.push(model.cas.diff(e, *v));
         }
     }
-    exprs
-        .iter()
-        .all(|e| vars.iter().all(|v| !model.cas.depends_on(*e, *v)))
+    let vars: HashSet<Symbol> = vars.into_iter().collect();
+    exprs.iter().all(|e| !model.cas.depends_on_any(*e, &vars))
 }
 
 /// The transfer function (SISO) or the invariant-zero polynomial over the denominator
@@ -954,8 +953,15 @@ fn linear_pencil(
             }
         }
     }
-    let den = cas.det(&top)?;
-    let num = cas.det(&r)?;
+    // Numeric parameters leave polynomials in s alone, whose determinants evaluation and
+    // interpolation find in milliseconds where the general elimination takes minutes at
+    // f = 64; symbolic parameters and κ atoms take the general path.
+    let det = |cas: &mut Cas, a: &Matrix| match cas.det_univariate(a, s) {
+        Some(d) => d,
+        None => cas.det(a),
+    };
+    let den = det(cas, &top)?;
+    let num = det(cas, &r)?;
     let coefficients = |cas: &mut Cas, e: ExprId| -> Result<Vec<ExprId>, AnalysisError> {
         let e = cas.expand(e)?;
         let e = cas.substitute(e, &back);
@@ -992,10 +998,18 @@ pub fn transfer_function(
     Ok((m, tf))
 }
 
+/// Above this pencil dimension (coordinates, states, multipliers and inputs) the symbolic
+/// G(s) is not formed: it fills pages, and its determinant over symbolic parameters takes
+/// seconds at 33 (the 32-mass chain) and minutes at 65.
+pub const SYMBOLIC_TRANSFER_FUNCTION_MAX: usize = 24;
+
 /// Fill [`Analysis::transfer_function_symbolic`] for a linear SISO model (G(s) with every
-/// parameter symbolic, Eq. 3.13); left `None` otherwise.
+/// parameter symbolic, Eq. 3.13) of pencil dimension up to
+/// [`SYMBOLIC_TRANSFER_FUNCTION_MAX`]; left `None` otherwise.
 pub fn add_symbolic_transfer_function(analysis: &mut Analysis, model: &Model) {
-    if model.outputs.len() != 1 {
+    let dimension =
+        model.coordinates.len() + model.states.len() + model.constraints.len() + model.inputs.len();
+    if model.outputs.len() != 1 || dimension > SYMBOLIC_TRANSFER_FUNCTION_MAX {
         return;
     }
     if let Ok((mut m, tf)) = transfer_function(model, &HashMap::new()) {
@@ -1031,6 +1045,190 @@ fn polynomial_roots(coeffs: &[f64]) -> Vec<[f64; 2]> {
         .collect();
     roots.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
     roots
+}
+
+/// A zero counts as in the open left half-plane when Re z < −MARGIN (1 + |z|).
+const MARGIN: f64 = 1e-9;
+
+/// The roots whose real part's sign is in doubt, with the error estimate. With δ the
+/// residual |p(z)| (at least its rounding level ε Σ|c_k||z|^k) and t_m the Taylor
+/// coefficients of p at z, some root of p lies within (C(n, m) δ / |t_m|)^(1/m) of z for
+/// every m = 1 … n (t_m / t_0 is an elementary symmetric function of the reciprocal
+/// distances h_i, so |t_m / t_0| ≤ C(n, m) / min|h_i|^m); the smallest is the estimate.
+/// Companion-matrix roots of a polynomial with clustered roots can be off by far more than
+/// the coefficients' rounding suggests, and this sees it.
+fn roots_with_uncertain_sign(coeffs: &[f64], roots: &[[f64; 2]]) -> Vec<([f64; 2], f64)> {
+    use nalgebra::Complex;
+    let n = coeffs.len().saturating_sub(1);
+    let eps = 4.0 * f64::EPSILON * coeffs.len() as f64;
+    let mut out = Vec::new();
+    for r in roots {
+        let z = Complex::new(r[0], r[1]);
+        let floor = eps
+            * coeffs
+                .iter()
+                .rev()
+                .fold(0.0, |acc, c| acc * z.norm() + c.abs());
+        // Taylor coefficients at z by repeated synthetic division (highest degree first):
+        // pass m leaves t_m in the last live slot.
+        let mut t: Vec<Complex<f64>> = coeffs.iter().rev().map(|c| Complex::new(*c, 0.0)).collect();
+        let mut delta = floor;
+        let mut error = f64::INFINITY;
+        for m in 0..coeffs.len() {
+            let len = t.len() - m;
+            for i in 1..len {
+                let prev = t[i - 1];
+                t[i] += prev * z;
+            }
+            let tm = t[len - 1].norm();
+            if m == 0 {
+                delta = delta.max(tm);
+            } else if tm > 0.0 {
+                error = error.min((binomial(n, m) * delta / tm).powf(1.0 / m as f64));
+            }
+        }
+        // The verdict compares Re z with −τ (`minimum_phase`), so that is the distance
+        // the error must stay under.
+        let tau = MARGIN * (1.0 + z.norm());
+        // (NaN errors count as uncertain.)
+        if error.is_nan() || error >= (r[0] + tau).abs() {
+            out.push((*r, error));
+        }
+    }
+    out
+}
+
+fn binomial(n: usize, m: usize) -> f64 {
+    (0..m).fold(1.0, |acc, i| acc * (n - i) as f64 / (i + 1) as f64)
+}
+
+/// The zero dynamics' eigenvalues when every output has relative degree 2 at the point
+/// `env`: no constraints and no first-order states, outputs z = h(y) as many as inputs,
+/// and P = C M⁻¹ B invertible (C = ∂h/∂y, B = ∂f/∂u). Holding z = 0 gives
+/// u = P⁻¹ C M⁻¹ (K y + D ẏ) and ÿ = −Π M⁻¹ (K y + D ẏ) with Π = I − M⁻¹ B P⁻¹ C, on
+/// y = N η with N an orthonormal basis of ker C: η̈ = −Nᵀ Π M⁻¹ (K N η + D N η̇), where
+/// K = −∂f/∂y and D = −∂f/∂ẏ. `None` where this does not apply.
+fn zero_dynamics_relative_degree_two(
+    model: &mut Model,
+    env: &HashMap<Symbol, f64>,
+) -> Option<Vec<[f64; 2]>> {
+    let (n, m) = (model.coordinates.len(), model.inputs.len());
+    if !model.constraints.is_empty()
+        || !model.states.is_empty()
+        || m == 0
+        || model.outputs.len() != m
+        || m >= n
+    {
+        return None;
+    }
+    let mut env = env.clone();
+    for v in &model.velocities {
+        env.insert(*v, 0.0);
+    }
+    env.insert(model.time, 0.0);
+    for u in &model.inputs {
+        env.entry(*u).or_insert(0.0);
+    }
+    let cas = &mut model.cas;
+    let value = |cas: &mut Cas, e: ExprId| cas.eval(e, &env).ok().filter(|v| v.is_finite());
+    let mut total = Vec::with_capacity(n);
+    for i in 0..n {
+        let mut terms = vec![model.forces[i]];
+        for (k, u) in model.inputs.iter().enumerate() {
+            let ue = cas.sym_expr(*u);
+            terms.push(cas.mul2(model.input_matrix.get(i, k), ue));
+        }
+        total.push(cas.add(&terms));
+    }
+    let (mut mass, mut k, mut d) = (
+        DMatrix::zeros(n, n),
+        DMatrix::zeros(n, n),
+        DMatrix::zeros(n, n),
+    );
+    let mut b = DMatrix::zeros(n, m);
+    let mut c = DMatrix::zeros(m, n);
+    for i in 0..n {
+        for j in 0..n {
+            mass[(i, j)] = value(cas, model.mass_matrix.get(i, j))?;
+            let dy = cas.diff(total[i], model.coordinates[j]);
+            k[(i, j)] = -value(cas, dy)?;
+            let dv = cas.diff(total[i], model.velocities[j]);
+            d[(i, j)] = -value(cas, dv)?;
+        }
+        for (l, u) in model.inputs.iter().enumerate() {
+            let du = cas.diff(total[i], *u);
+            b[(i, l)] = value(cas, du)?;
+        }
+    }
+    for (o, out) in model.outputs.iter().enumerate() {
+        // Outputs of velocities or inputs are not of this kind.
+        let others = model.velocities.iter().chain(&model.inputs);
+        for s in others {
+            if cas.depends_on(out.expr, *s) {
+                return None;
+            }
+        }
+        for j in 0..n {
+            let dy = cas.diff(out.expr, model.coordinates[j]);
+            c[(o, j)] = value(cas, dy)?;
+        }
+    }
+    let minv = mass.try_inverse()?;
+    let p = &c * &minv * &b;
+    let svd = p.clone().svd(false, false);
+    let (smax, smin) = (svd.singular_values.max(), svd.singular_values.min());
+    if smin.is_nan() || smin <= 1e-10 * smax {
+        return None;
+    }
+    let pinv = p.try_inverse()?;
+    let pi = DMatrix::identity(n, n) - &minv * &b * pinv * &c;
+    // ker C: the right singular vectors beyond rank m.
+    let full = c.clone().svd(false, true);
+    let vt = full.v_t?;
+    let mut order: Vec<usize> = (0..full.singular_values.len()).collect();
+    order.sort_by(|a, b| full.singular_values[*b].total_cmp(&full.singular_values[*a]));
+    // Complete the row space of C to an orthonormal basis of R^n; its complement is ker C.
+    let mut basis = DMatrix::zeros(n, n);
+    for (r, &i) in order.iter().enumerate().take(m) {
+        basis.set_column(r, &vt.row(i).transpose());
+    }
+    let mut filled = m;
+    for e in 0..n {
+        if filled == n {
+            break;
+        }
+        let mut v = nalgebra::DVector::zeros(n);
+        v[e] = 1.0;
+        for q in 0..filled {
+            let col = basis.column(q).clone_owned();
+            let dot = col.dot(&v);
+            v -= col * dot;
+        }
+        let norm = v.norm();
+        if norm > 1e-8 {
+            basis.set_column(filled, &(v / norm));
+            filled += 1;
+        }
+    }
+    let kernel = basis.columns(m, n - m).clone_owned();
+    let a = kernel.transpose() * &pi * &minv;
+    let (kz, dz) = (&a * &k * &kernel, &a * &d * &kernel);
+    let r = n - m;
+    let mut z = DMatrix::zeros(2 * r, 2 * r);
+    for i in 0..r {
+        z[(i, r + i)] = 1.0;
+        for j in 0..r {
+            z[(r + i, j)] = -kz[(i, j)];
+            z[(r + i, r + j)] = -dz[(i, j)];
+        }
+    }
+    let mut roots: Vec<[f64; 2]> = z
+        .complex_eigenvalues()
+        .iter()
+        .map(|w| [w.re, w.im])
+        .collect();
+    roots.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+    Some(roots)
 }
 
 // ---- the analysis -------------------------------------------------------------------------
@@ -1141,27 +1339,47 @@ pub fn analyze(
         .iter()
         .map(|c| m.cas.eval_constant(*c).unwrap_or(f64::NAN))
         .collect();
-    let zeros = if numerator.iter().all(|c| *c == 0.0) {
+    // With relative degree 2 in every output the zero dynamics is a plain eigenproblem of
+    // the linearization; it stays accurate where the roots of a degree-126 polynomial (the
+    // 64-mass collocated chain) do not.
+    let mut uncertain = Vec::new();
+    let zeros = if let Some(z) = zero_dynamics_relative_degree_two(&mut m, &env) {
+        z
+    } else if numerator.iter().all(|c| *c == 0.0) {
         warnings.push(
             "the linearization's zero polynomial vanishes identically (the linearized outputs are not independent)".to_owned(),
         );
         Vec::new()
     } else {
-        polynomial_roots(&numerator)
+        let roots = polynomial_roots(&numerator);
+        uncertain = roots_with_uncertain_sign(&numerator, &roots);
+        roots
     };
+    if !uncertain.is_empty() {
+        let list: Vec<String> = uncertain
+            .iter()
+            .map(|(z, e)| format!("{:.3e}{:+.3e}i (±{e:.1e})", z[0], z[1]))
+            .collect();
+        warnings.push(format!(
+            "the zeros are roots of a polynomial of degree {} and the sign of the real part of {} of them is within rounding error ({}); minimum phase is left undecided",
+            numerator.len() - 1,
+            uncertain.len(),
+            list.join(", ")
+        ));
+    }
     if zeros.len() != internal_dynamics_dim {
         warnings.push(format!(
             "the linearization at the equilibrium has {} finite zeros, but the internal dynamics has dimension {internal_dynamics_dim} (the relative degree changes at the equilibrium)",
             zeros.len()
         ));
     }
-    let minimum_phase = if internal_dynamics_dim == 0 {
+    let minimum_phase = if internal_dynamics_dim == 0 || !uncertain.is_empty() {
         None
     } else {
         Some(
             zeros
                 .iter()
-                .all(|z| z[0] < -1e-9 * (1.0 + z[0].hypot(z[1]))),
+                .all(|z| z[0] < -MARGIN * (1.0 + z[0].hypot(z[1]))),
         )
     };
     let transfer_function = (outputs == 1).then(|| tf.display(&mut m.cas));
@@ -1216,4 +1434,68 @@ fn numeric_rank(rows: &[Vec<f64>]) -> usize {
     sv.iter()
         .filter(|v| **v > 1e-10 * max.max(1e-300) && **v > 1e-14)
         .count()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Coefficients (lowest degree first) of Π (s − r).
+    fn poly(roots: &[f64]) -> Vec<f64> {
+        let mut c = vec![1.0];
+        for r in roots {
+            let mut next = vec![0.0; c.len() + 1];
+            for (k, a) in c.iter().enumerate() {
+                next[k + 1] += a;
+                next[k] -= a * r;
+            }
+            c = next;
+        }
+        c
+    }
+
+    #[test]
+    fn well_separated_roots_have_a_certain_sign() {
+        let c = poly(&[-1.0, -2.0, 3.0]);
+        let roots = polynomial_roots(&c);
+        assert!(
+            roots_with_uncertain_sign(&c, &roots).is_empty(),
+            "{roots:?}"
+        );
+    }
+
+    #[test]
+    fn a_root_within_rounding_of_the_axis_is_uncertain() {
+        // (s + 1e-3)^8: rounding moves the octuple root by about (1e-15)^(1/8) ≈ 4e-3, more
+        // than its distance from the axis, and some computed roots land in the right
+        // half-plane. Each of those must be flagged; a computed root farther left than its
+        // error is not (the true root −1e-3 is indeed stable).
+        let c = poly(&[-1e-3; 8]);
+        let roots = polynomial_roots(&c);
+        assert!(roots.iter().any(|r| r[0] > 0.0), "{roots:?}");
+        let uncertain = roots_with_uncertain_sign(&c, &roots);
+        for r in roots.iter().filter(|r| r[0] > -1e-3) {
+            assert!(
+                uncertain.iter().any(|(u, _)| u == r),
+                "{r:?} in {uncertain:?}"
+            );
+        }
+        for (r, e) in &uncertain {
+            assert!(*e > 1e-3 && *e < 1e-2, "{r:?}: {e}");
+        }
+        // On the axis exactly (s² + 5) the verdict is certain: marginal, not stable.
+        let c = [5.0, 0.0, 1.0];
+        let roots = polynomial_roots(&c);
+        assert!(
+            roots_with_uncertain_sign(&c, &roots).is_empty(),
+            "{roots:?}"
+        );
+        // A clustered (Wilkinson-like) set far from the axis stays certain in sign even
+        // where the individual roots are inaccurate.
+        let cluster: Vec<f64> = (1..=12).map(|k| -(k as f64)).collect();
+        let c = poly(&cluster);
+        let roots = polynomial_roots(&c);
+        assert!(roots.iter().all(|r| r[0] < 0.0));
+        assert!(roots_with_uncertain_sign(&c, &roots).is_empty());
+    }
 }

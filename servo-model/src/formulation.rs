@@ -16,7 +16,7 @@
 // Matrix code indexes rows and columns together.
 #![allow(clippy::needless_range_loop)]
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
 use servo_cas::{Cas, ExprId, Matrix, Symbol};
 
@@ -301,11 +301,12 @@ fn assemble(
     varying.extend(&derivatives);
     varying.extend(&known);
     varying.push(model.time);
+    let varying: HashSet<Symbol> = varying.into_iter().collect();
     let constant_jacobian = dw
         .entries()
         .iter()
         .chain(dwdot.entries())
-        .all(|e| varying.iter().all(|s| !cas.depends_on(*e, *s)));
+        .all(|e| !cas.depends_on_any(*e, &varying));
     Ok(Formulation {
         kind,
         unknowns,

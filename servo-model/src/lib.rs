@@ -4,8 +4,9 @@
 //! parse ([`parser`], a spanned [`ast`] and all errors as [`Diagnostics`]) → lower (names
 //! resolved, expressions built in the CAS) → validate → analyse → formulate → emit.
 //!
-//! Status: parsing, lowering, analysis and the report exist (issue 3); formulations and
-//! emission (issue 4) are not implemented yet.
+//! Emission goes through [`compiled`]: one set of straight-line programs per formulation,
+//! parameter-only subexpressions hoisted out, rendered as Rust ([`emit`], the macro's
+//! [`expand`]) or lowered to the run-time [`tape`].
 
 pub mod analysis;
 pub mod ast;

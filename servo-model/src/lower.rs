@@ -1318,11 +1318,12 @@ impl<'a> Lowerer<'a> {
         let mut mass = Matrix::zeros(n, n, zero);
         let mut forces = Vec::with_capacity(n);
         let mut quadratic = true;
+        let velocity_set: std::collections::HashSet<Symbol> = vels.iter().copied().collect();
         for i in 0..n {
             let dt_dv = cas.diff(t, vels[i]);
-            for j in 0..n {
-                let mij = cas.diff(dt_dv, vels[j]);
-                if vels.iter().any(|vk| cas.depends_on(mij, *vk)) {
+            for (j, vj) in vels.iter().enumerate() {
+                let mij = cas.diff(dt_dv, *vj);
+                if cas.depends_on_any(mij, &velocity_set) {
                     quadratic = false;
                 }
                 let mij = cas.simplify(mij);

@@ -750,7 +750,9 @@ model Eq487Literal {
 fn collocated_chain() {
     let (m, k, d) = (1.0, 5.0, 0.1);
     let mut c = Checks::default();
-    for f in [2usize, 4, 8] {
+    // f = 32 and 64: the companion-matrix roots of the degree-62 and degree-126 zero
+    // polynomials were wrong here (f = 32 came out "not minimum phase").
+    for f in [2usize, 4, 8, 32, 64] {
         let mut model = model_file("chain_collocated", &[("f", f as i64)]);
         let a = analysis(&mut model, &[]);
         let what = format!("collocated chain f = {f}");
