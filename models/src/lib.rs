@@ -7,6 +7,7 @@
 //! | `mass_on_car.servo` | mass-on-car, minimal coordinates, explicit form | Sect. 4.1, Eqs. 4.1–4.5 |
 //! | `mass_on_car_redundant.servo` | mass-on-car, redundant coordinates with the inclined-plane constraint | Eqs. 4.8–4.17 |
 //! | `mass_on_car_extended.servo` | extended mass-on-car | Sect. 4.2, Eqs. 4.21–4.25 |
+//! | `mass_on_car_lever.servo` | mass-on-car with the output z = x1 + c s1: non-minimum phase for c > 1 (zeros 5 and −1 at the defaults) | beyond the seed |
 //! | `chain.servo` | f-mass chain, `const f` | Sect. 4.3, Eqs. 4.54–4.61 |
 //! | `chain_collocated.servo` | the damped chain with the output at the driven mass | beyond the seed |
 //! | `actuator_force.servo`, `actuator_velocity{0,1,2}.servo` | single mass with force or velocity-controlled actuators | Sect. 4.4 |
@@ -23,6 +24,7 @@ use servo_derive::servo_model;
 servo_model!(file = "mass_on_car.servo");
 servo_model!(file = "mass_on_car_redundant.servo");
 servo_model!(file = "mass_on_car_extended.servo");
+servo_model!(file = "mass_on_car_lever.servo");
 servo_model!(file = "chain.servo");
 servo_model!(file = "chain_collocated.servo");
 servo_model!(file = "actuator_force.servo");

@@ -8,27 +8,45 @@ use models::*;
 use servo_model::{Kind, Model};
 use servo_runtime::Dae;
 
+/// The extended forms' constructors return `Option` (they exist at the defaults only).
+trait Ctor<T> {
+    fn make(self) -> T;
+}
+
+impl<T: Dae> Ctor<T> for T {
+    fn make(self) -> T {
+        self
+    }
+}
+
+impl<T: Dae> Ctor<T> for Option<T> {
+    fn make(self) -> T {
+        self.expect("the extended form exists at the default parameters")
+    }
+}
+
 /// The generated type for (model, formulation), by name.
 fn generated(model: &str, kind: Kind) -> Option<Box<dyn Dae>> {
     macro_rules! table {
         ($($name:literal => $ty:ident { $($k:ident => $ctor:ident),* })*) => {
             match (model, kind) {
-                $($( ($name, Kind::$k) => Some(Box::new($ty::default().$ctor())), )*)*
+                $($( ($name, Kind::$k) => Some(Box::new(Ctor::make($ty::default().$ctor()))), )*)*
                 _ => None,
             }
         };
     }
     table! {
-        "MassOnCar" => MassOnCar { Original => original, Projected => projected, Substituted => substituted, Forward => forward }
-        "MassOnCarRedundant" => MassOnCarRedundant { Original => original, Substituted => substituted, Forward => forward }
-        "MassOnCarExtended" => MassOnCarExtended { Original => original, Projected => projected, Substituted => substituted, Forward => forward }
-        "Chain" => Chain { Original => original, Projected => projected, Substituted => substituted, Forward => forward }
-        "ChainCollocated" => ChainCollocated { Original => original, Projected => projected, Substituted => substituted, Forward => forward }
-        "ActuatorForce" => ActuatorForce { Original => original, Projected => projected, Substituted => substituted, Forward => forward }
-        "ActuatorVelocity0" => ActuatorVelocity0 { Original => original, Forward => forward }
-        "ActuatorVelocity1" => ActuatorVelocity1 { Original => original, Forward => forward }
-        "ActuatorVelocity2" => ActuatorVelocity2 { Original => original, Forward => forward }
-        "Crane" => Crane { Original => original, Substituted => substituted, Forward => forward }
+        "MassOnCar" => MassOnCar { Original => original, Projected => projected, Substituted => substituted, Extended => extended, Forward => forward }
+        "MassOnCarRedundant" => MassOnCarRedundant { Original => original, Substituted => substituted, Extended => extended, Forward => forward }
+        "MassOnCarExtended" => MassOnCarExtended { Original => original, Projected => projected, Substituted => substituted, Extended => extended, Forward => forward }
+        "MassOnCarLever" => MassOnCarLever { Original => original, Projected => projected, Substituted => substituted, Extended => extended, Forward => forward }
+        "Chain" => Chain { Original => original, Projected => projected, Substituted => substituted, Extended => extended, Forward => forward }
+        "ChainCollocated" => ChainCollocated { Original => original, Projected => projected, Substituted => substituted, Extended => extended, Forward => forward }
+        "ActuatorForce" => ActuatorForce { Original => original, Projected => projected, Substituted => substituted, Extended => extended, Forward => forward }
+        "ActuatorVelocity0" => ActuatorVelocity0 { Original => original, Extended => extended, Forward => forward }
+        "ActuatorVelocity1" => ActuatorVelocity1 { Original => original, Extended => extended, Forward => forward }
+        "ActuatorVelocity2" => ActuatorVelocity2 { Original => original, Extended => extended, Forward => forward }
+        "Crane" => Crane { Original => original, Substituted => substituted, Extended => extended, Forward => forward }
     }
 }
 
@@ -182,5 +200,5 @@ fn generated_equals_tape_equals_cas_and_jacobians_equal_finite_differences() {
         }
     }
     // 10 models, 32 formulations in the table.
-    assert_eq!(checked, 32, "formulations checked");
+    assert_eq!(checked, 47, "formulations checked");
 }

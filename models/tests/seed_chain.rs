@@ -290,6 +290,7 @@ fn boxed(f: usize, kind: Kind) -> Dyn {
             Kind::Original => Box::new(p.original()),
             Kind::Projected => Box::new(p.projected()),
             Kind::Substituted => Box::new(p.substituted()),
+            Kind::Extended => Box::new(p.extended().expect("defaults")),
             Kind::Forward => Box::new(p.forward()),
         }
     } else {

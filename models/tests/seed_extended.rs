@@ -179,8 +179,12 @@ fn eq_4_36_follows_from_eq_4_23() {
 /// The RK4 reference on [0, T_END] at H_REF: per reference step, η and the leading error
 /// coefficient E of implicit Euler (module comment).
 fn reference() -> Vec<([f64; 3], [f64; 3])> {
+    reference_for(&trajectory())
+}
+
+/// [`reference`] for another trajectory.
+fn reference_for(traj: &Smoothstep) -> Vec<([f64; 3], [f64; 3])> {
     let (a, b) = internal_dynamics(CASE2);
-    let traj = trajectory();
     // State [η, E]; the right-hand side with z̈, z⃛ at time t.
     let rhs = |t: f64, x: &[f64; 6]| -> [f64; 6] {
         let mut d = [0.0; 4];
@@ -412,4 +416,101 @@ fn case_2_internal_dynamics_and_forward_check_figs_9_to_11() {
     eprintln!("forward: slope 0.02 → 0.01 = {slope:.3}");
     assert!((0.9..=1.1).contains(&slope), "forward: slope {slope}");
     eprintln!("elapsed {:.2?}", started.elapsed());
+}
+
+// ---- the extended (index-1) formulation at full order (issue 8) ---------------------------
+
+/// The tape of the extended form at case 2's parameters (the generated
+/// `MassOnCarExtendedIndex1` exists at the defaults only, alpha = 0, where the model is flat).
+fn extended_case_2() -> servo_runtime::tape::TapeDae {
+    let src = include_str!("../mass_on_car_extended.servo");
+    let mut models = servo_model::compile_source(src, &Default::default()).expect("compiles");
+    let mut model = models.remove(0);
+    let mut values = std::collections::HashMap::new();
+    for (name, v) in [("d1", "1"), ("d2", "1"), ("alpha", "pi/4")] {
+        let p = model.parameter(name).expect("parameter").symbol;
+        let e = servo_model::constant_value(&mut model.cas, v).expect("constant");
+        values.insert(p, e);
+    }
+    let mut at = model.at_values(&model.parameter_values(&values));
+    let form = servo_model::formulate(&mut at, servo_model::Kind::Extended).expect("extended");
+    servo_model::tape::build(&mut at, &form, &Default::default()).expect("tape")
+}
+
+/// max_n |s_i − s_i,ref| (i = 1, 2) of the extended form under `method` at step `dt`.
+fn extended_errors(
+    method: Method,
+    dt: f64,
+    traj: &Smoothstep,
+    reference: &[([f64; 3], [f64; 3])],
+) -> [f64; 2] {
+    let mut dae = extended_case_2();
+    let n = dae.dimension();
+    let kn = dae.known_len();
+    let names: Vec<String> = (0..n).map(|i| dae.unknown_name(i).to_owned()).collect();
+    let col = |name: &str| names.iter().position(|x| x == name).expect("unknown");
+    let cols = [col("s1"), col("s2")];
+    let mut real = vec![0.0; Buffers::real_len(n, kn)];
+    let mut piv = vec![0; Buffers::pivots_len(n)];
+    let mut k0 = vec![0.0; kn];
+    traj.derivatives(0.0, &mut k0);
+    let mut w = vec![0.0; n];
+    let opts = NewtonOptions::default();
+    let mut bufs = Buffers {
+        real: &mut real,
+        pivots: &mut piv,
+    };
+    consistent_initial_values(&mut dae, 0.0, &k0, &mut w, &mut bufs, opts).expect("statics");
+    let mut it = Integrator::new(dae, method, opts, 0.0, &w, bufs).expect("integrator");
+    let steps = (T_END / dt).round() as usize;
+    let stride = (dt / H_REF).round() as usize;
+    let mut err = [0.0f64; 2];
+    for i in 1..=steps {
+        it.step_with(dt, |t, out| traj.derivatives(t, out))
+            .unwrap_or_else(|e| panic!("{method:?}, Δt = {dt}: {e}"));
+        let (eta, _) = reference[i * stride];
+        for j in 0..2 {
+            err[j] = err[j].max((it.state()[cols[j]] - eta[j]).abs());
+        }
+    }
+    err
+}
+
+/// The extended form of case 2 has index 1, so BDF k and s-stage Radau IIA reach their
+/// classical orders k and 2s − 1 on the internal states (against the RK4 reference of
+/// Eq. 4.37; the trajectory has s = 8 so η is smooth enough for order 5, and the reference's
+/// own error, about h⁴ = 1e-12, stays below the errors measured here).
+#[test]
+fn extended_form_reaches_full_order_on_the_internal_dynamics() {
+    let traj = Smoothstep::new(1.0, 4.0, 0.0, 15.0, 8).unwrap();
+    let reference = reference_for(&traj);
+    let cases = [
+        (Method::ImplicitEuler, 1.0, [0.04, 0.02]),
+        (Method::Bdf(2), 2.0, [0.04, 0.02]),
+        (Method::Bdf(3), 3.0, [0.04, 0.02]),
+        (Method::Bdf(4), 4.0, [0.04, 0.02]),
+        (Method::Bdf(5), 5.0, [0.08, 0.04]),
+        (Method::RadauIIA(2), 3.0, [0.04, 0.02]),
+        (Method::RadauIIA(3), 5.0, [0.16, 0.08]),
+    ];
+    for (method, order, [h1, h2]) in cases {
+        let (e1, e2) = (
+            extended_errors(method, h1, &traj, &reference),
+            extended_errors(method, h2, &traj, &reference),
+        );
+        for j in 0..2 {
+            let slope = (e1[j] / e2[j]).log2();
+            eprintln!(
+                "{method:?}: s{} error {:.3e} at Δt = {h1}, {:.3e} at {h2}: order {slope:.2}",
+                j + 1,
+                e1[j],
+                e2[j]
+            );
+            assert!(
+                slope > order - 0.3 && slope < order + 0.6,
+                "{method:?}, s{}: observed order {slope:.2}, expected {order}",
+                j + 1
+            );
+        }
+    }
 }

@@ -131,6 +131,11 @@ fn to_json(a: &Analysis) -> Value {
         .iter()
         .map(|z| json!([z[0], z[1]]))
         .collect();
+    // Why it is not minimum phase (empty unless `minimum_phase` is false): the zeros with
+    // positive real part and those on the imaginary axis, within the minimum-phase tolerance.
+    let nmp = servo_model::report::NonMinimumPhase::of(a);
+    let pairs =
+        |zs: &[[f64; 2]]| -> Vec<Value> { zs.iter().map(|z| json!([z[0], z[1]])).collect() };
     let params: serde_json::Map<String, Value> = a
         .parameters
         .iter()
@@ -158,6 +163,8 @@ fn to_json(a: &Analysis) -> Value {
         "zero_dynamics_eigenvalues": zeros,
         "minimum_phase": a.minimum_phase,
         "warnings": a.warnings,
+        "unstable_zeros": pairs(&nmp.unstable),
+        "imaginary_axis_zeros": pairs(&nmp.marginal),
         "states": a.states,
         "output_functions": a.output_functions,
         "parameters": params,

@@ -107,6 +107,8 @@ pub fn run(args: &Args) -> Result<(), String> {
     p.progress("Figs. 14 and 15: the chain, e_max and condition numbers");
     higher_order(&mut p)?;
     p.progress("Beyond the seed: higher-order methods");
+    long_chains(&mut p)?;
+    p.progress("Beyond the seed: the chain up to f = 10, extended form");
     let path = p.path("report.md");
     crate::write_atomically(&path, &p.report)?;
     eprintln!(
@@ -1056,6 +1058,70 @@ fn chain_convergence(p: &mut Paper) -> Result<(), String> {
 }
 
 // ---- beyond the seed ------------------------------------------------------------------------
+
+/// The undamped chain for f = 2 … 10 (index 2f + 1 up to 21) in the extended form at
+/// Δt = 0.01, against the analytic input of the elimination of Eqs. 4.70–4.74, beside the
+/// seed's implicit Euler on the original form.
+fn long_chains(p: &mut Paper) -> Result<(), String> {
+    let dt = 0.01;
+    let methods = [
+        ("implicit Euler", Method::ImplicitEuler),
+        ("BDF3", Method::Bdf(3)),
+        ("BDF5", Method::Bdf(5)),
+        ("Radau IIA, 3 stages", Method::RadauIIA(3)),
+    ];
+    let mut t = String::from(
+        "## Beyond the seed: long chains in the extended (index-1) form\n\nThe undamped chain (Table 5), z_d from 0 to 2 m in 15 s with s = 2f, Δt = 0.01 s. Relative e_max = max_t |F − F_exact| / max_t |F_exact|, F_exact from the elimination of Eqs. 4.70–4.74. The seed's column is implicit Euler on the original form (index 2f + 1), which it solves up to f = 4.\n\n| f | index (original) | max F_exact [N] | original, implicit Euler |",
+    );
+    for (name, _) in methods {
+        let _ = write!(t, " extended, {name} |");
+    }
+    t.push_str("\n|---:|---:|---:|---:|");
+    t.push_str(&"---:|".repeat(methods.len()));
+    t.push('\n');
+    for f in 2..=10usize {
+        let mut m = model(CHAIN, &[("f", f as i64)])?;
+        let exact = chain_exact(f);
+        let traj = chain_traj(f);
+        let scale = (0..=1500)
+            .map(|i| exact(i as f64 * dt).abs())
+            .fold(0.0, f64::max);
+        let relative = |sol: &Solution| e_max(sol, "F", &exact).map(|e| e / scale);
+        let seed = if f <= 4 {
+            let sol = solve(
+                &mut m,
+                &HashMap::new(),
+                Kind::Original,
+                Method::ImplicitEuler,
+                &traj,
+                dt,
+                15.0,
+                false,
+            )?;
+            fmt_e(relative(&sol))
+        } else {
+            "–".to_owned()
+        };
+        let _ = write!(t, "| {f} | {} | {scale:.4} | {seed} |", 2 * f + 1);
+        for (_, method) in methods {
+            let sol = solve(
+                &mut m,
+                &HashMap::new(),
+                Kind::Extended,
+                method,
+                &traj,
+                dt,
+                15.0,
+                false,
+            )?;
+            let _ = write!(t, " {} |", fmt_e(relative(&sol)));
+        }
+        t.push('\n');
+    }
+    t.push_str("\nFor these flat outputs the minimal extension turns every derivative into a dummy unknown: the extended inverse model is algebraic (F = D_f(d/dt) z_d / k^(f−1) in disguise), so no method adds a discretization error and what remains is rounding in the hidden constraints' large coefficients. \"fails\" in the seed's column is the singular Newton matrix of the index-(2f + 1) form (Sect. 4.3). Models with internal dynamics keep a differential part; there BDF k and s-stage Radau IIA reach orders k and 2s − 1 (`cargo test -p models --test seed_extended extended_form -- --nocapture`).\n\n");
+    p.report.push_str(&t);
+    Ok(())
+}
 
 fn higher_order(p: &mut Paper) -> Result<(), String> {
     let dts = [0.04, 0.02, 0.01];

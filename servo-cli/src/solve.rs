@@ -29,7 +29,7 @@ pub struct Args {
     /// End time (default: the latest tf of the trajectories).
     #[arg(long = "t-end")]
     t_end: Option<f64>,
-    /// original | projected | substituted (extended arrives with issue 8).
+    /// original | projected | substituted | extended (index 1 by minimal extension).
     #[arg(long, default_value = "original")]
     formulation: String,
     /// implicit-euler | linear-implicit-euler | bdf2 … bdf5 | radau3 | radau5.
@@ -59,6 +59,10 @@ pub struct Args {
     /// Add a `condition_number` column: κ₂ of the Newton matrix at each step (seed Fig. 15).
     #[arg(long)]
     condition: bool,
+    /// Integrate even when the outputs are non-minimum phase (zeros with positive real part):
+    /// the internal dynamics then grows without bound.
+    #[arg(long = "allow-unstable-zero-dynamics")]
+    allow_unstable_zero_dynamics: bool,
 }
 
 /// Run the command; `Err` carries the whole message for stderr.
@@ -73,12 +77,10 @@ pub fn run(args: &Args) -> Result<(), String> {
         "original" => Kind::Original,
         "projected" => Kind::Projected,
         "substituted" => Kind::Substituted,
-        "extended" => {
-            return Err("error: `--formulation extended` (index 1 by minimal extension) arrives with issue 8".into());
-        }
+        "extended" => Kind::Extended,
         other => {
             return Err(format!(
-                "error: unknown formulation `{other}`: expected original, projected or substituted"
+                "error: unknown formulation `{other}`: expected original, projected, substituted or extended"
             ));
         }
     };
@@ -110,8 +112,25 @@ pub fn run(args: &Args) -> Result<(), String> {
             "error: `--t-end {t_end}` is not after the start time {t0}"
         ));
     }
+    // One analysis at these parameters: the zero dynamics (refuse unstable ones before
+    // integrating) and the relative degree.
+    let relative_degree = match servo_model::analyze(&model, &overrides) {
+        Ok(a) => {
+            check_zero_dynamics(&a, args.allow_unstable_zero_dynamics)?;
+            a.relative_degree
+        }
+        Err(e) => {
+            eprintln!(
+                "warning: the zero dynamics of `{}` was not checked (the analysis failed: {e})",
+                model.name
+            );
+            servo_model::relative_degree(&model, &overrides)
+                .ok()
+                .flatten()
+        }
+    };
     // The input is continuous only if s ≥ r (DESIGN.md, "Trajectories").
-    if let Ok(Some(r)) = servo_model::relative_degree(&model, &overrides) {
+    if let Some(r) = relative_degree {
         for ((o, tr), ri) in model.outputs.iter().zip(&trajectories).zip(&r) {
             if tr.s < *ri {
                 eprintln!(
@@ -232,6 +251,60 @@ pub fn run(args: &Args) -> Result<(), String> {
         args.method,
         args.dt
     );
+    Ok(())
+}
+
+/// Refuse a non-minimum-phase model (zeros with Re z > 0 beyond the analysis' tolerance):
+/// integrated forward in time, its inverse model follows internal dynamics that grows
+/// exponentially, so the computed input is useless however small the step. Zeros on the
+/// imaginary axis (an undamped chain) only warn: that internal dynamics is bounded for
+/// simple zeros and the seed solves such cases.
+fn check_zero_dynamics(a: &servo_model::Analysis, allow_unstable: bool) -> Result<(), String> {
+    let nmp = servo_model::report::NonMinimumPhase::of(a);
+    let outputs = a.outputs.join(", ");
+    let many = a.outputs.len() > 1;
+    if !nmp.unstable.is_empty() {
+        let largest = nmp
+            .unstable
+            .iter()
+            .map(|z| z[0])
+            .fold(f64::NEG_INFINITY, f64::max);
+        let rate = servo_model::report::format_zeros(&[[largest, 0.0]]);
+        let zeros = servo_model::report::format_zeros(&nmp.unstable);
+        let what = format!(
+            "the output{} {outputs} of `{}` {} non-minimum phase at these parameters: unstable zero{} {zeros} (zero dynamics eigenvalues with positive real part)",
+            if many { "s" } else { "" },
+            a.model,
+            if many { "are" } else { "is" },
+            if nmp.unstable.len() == 1 { "" } else { "s" },
+        );
+        if allow_unstable {
+            eprintln!(
+                "warning: {what}; integrating anyway (--allow-unstable-zero-dynamics): the internal dynamics grows like e^({rate} t)"
+            );
+            return Ok(());
+        }
+        return Err(format!(
+            "error: {what}.\n\
+             The inverse model cannot be integrated forward in time: its internal dynamics grows without bound (like e^({rate} t)) whatever the step size, and so would the computed input. \
+             Stable inversion (a boundary value problem in time, non-causal) is not implemented yet; choose outputs whose zeros are in the left half-plane (`servo analyze` lists them), or pass --allow-unstable-zero-dynamics to integrate anyway. Nothing was written."
+        ));
+    }
+    if !nmp.marginal.is_empty() {
+        eprintln!(
+            "warning: the output{} {outputs} of `{}` {} not minimum phase: zero{} on the imaginary axis {} (marginally stable zero dynamics); the solve proceeds, but the internal dynamics of the inverse model does not decay",
+            if many { "s" } else { "" },
+            a.model,
+            if many { "are" } else { "is" },
+            if nmp.marginal.len() == 1 { "" } else { "s" },
+            servo_model::report::format_zeros(&nmp.marginal)
+        );
+    } else if a.minimum_phase.is_none() && a.internal_dynamics_dim > 0 {
+        eprintln!(
+            "warning: whether the zero dynamics of `{}` is stable was left undecided by the analysis (see `servo analyze`); the solve proceeds",
+            a.model
+        );
+    }
     Ok(())
 }
 

@@ -243,7 +243,12 @@ impl Analysis {
         } else {
             let stability = match self.minimum_phase {
                 Some(true) => "minimum phase: the zero dynamics are asymptotically stable",
-                Some(false) if self.zero_dynamics_eigenvalues.iter().any(|z| z[0] > 1e-9) => {
+                Some(false)
+                    if self
+                        .zero_dynamics_eigenvalues
+                        .iter()
+                        .any(|z| z[0] > MARGIN * (1.0 + z[0].hypot(z[1]))) =>
+                {
                     "not minimum phase: the zero dynamics are unstable"
                 }
                 Some(false) => {
@@ -600,8 +605,34 @@ fn sampled_rank(cas: &Cas, j: &Matrix) -> Option<usize> {
     }
 }
 
+/// The outcome of the index reduction: the hidden constraints the differentiation
+/// uncovers and the final equations, from which the minimal extension
+/// ([`crate::extended`]) builds its index-1 form.
+pub(crate) struct Reduction {
+    /// The differentiation index of the servo-constraint DAE.
+    pub index: usize,
+    /// The constraints on (y, v, w) alone, in the order found: the geometric and
+    /// servo-constraints themselves, then each multiplier- and input-free combination of
+    /// their derivatives. They may read t and the reference derivatives `reference`.
+    pub hidden: Vec<ExprId>,
+    /// The last equations, as many as there are multipliers and inputs, with full rank in
+    /// them (accelerations eliminated, so no derivative of an unknown appears).
+    pub last: Vec<ExprId>,
+    /// `reference[i][k]` = z_{d,i}^(k) as the symbols used in `hidden` and `last`.
+    pub reference: Vec<Vec<Symbol>>,
+}
+
 /// The differentiation index and the number of hidden (state-only) constraints.
 fn index_by_reduction(model: &mut Model) -> Result<(usize, usize), AnalysisError> {
+    let r = reduction(model)?;
+    Ok((r.index, r.hidden.len()))
+}
+
+/// Differentiate the geometric and servo-constraints along the flow (accelerations with
+/// multipliers, so both inputs and multipliers count as what the constraints must reach)
+/// until their Jacobian in (u, λ) has full rank; the combinations free of (u, λ) on the way
+/// are the hidden constraints.
+pub(crate) fn reduction(model: &mut Model) -> Result<Reduction, AnalysisError> {
     let lambdas = model.multiplier_symbols();
     let a = accelerations_with_multipliers(model, &lambdas)?;
     let mut flow = state_flow(model, &a);
@@ -613,17 +644,27 @@ fn index_by_reduction(model: &mut Model) -> Result<(usize, usize), AnalysisError
         let re = model.cas.sym_expr(r);
         rows.push(model.cas.sub(model.outputs[i].expr, re));
     }
+    let mut hidden = Vec::new();
     if rows.is_empty() {
-        return Ok((0, 0));
+        return Ok(Reduction {
+            index: 0,
+            hidden,
+            last: rows,
+            reference: flow.reference,
+        });
     }
     let dim = 2 * model.coordinates.len() + model.states.len();
-    let mut hidden = 0;
     for step in 0..=dim + rows.len() {
         let j = jacobian(&mut model.cas, &rows, &mu);
         // Full rank at one point is full generic rank (the last step's entries can be large
         // for the symbolic elimination); anything less is settled exactly.
         if sampled_rank(&model.cas, &j) == Some(mu.len()) || model.cas.rank(&j) == mu.len() {
-            return Ok((step + 1, hidden));
+            return Ok(Reduction {
+                index: step + 1,
+                hidden,
+                last: rows,
+                reference: flow.reference,
+            });
         }
         // Rows that reach μ independently are kept; the combinations free of μ are
         // hidden constraints and are differentiated once more.
@@ -650,10 +691,10 @@ fn index_by_reduction(model: &mut Model) -> Result<(usize, usize), AnalysisError
                     "the servo- and geometric constraints are dependent (e.g. two outputs with the same function, or an output fixed by the geometric constraints)".to_owned(),
                 ));
             }
-            hidden += 1;
+            hidden.push(combo);
             next.push(flow.ddt(&mut model.cas, combo));
         }
-        if hidden > dim {
+        if hidden.len() > dim {
             break;
         }
         rows = next;

@@ -158,11 +158,19 @@ fn formulation_type(
         Kind::Original => "Original",
         Kind::Projected => "Projected",
         Kind::Substituted => "Substituted",
+        // Not `Extended`: `MassOnCar` + `Extended` is the model `MassOnCarExtended`.
+        Kind::Extended => "Index1",
         Kind::Forward => "Forward",
     };
     let ty = format_ident!("{}{}", model_name, suffix);
     let ctor = format_ident!("{}", f.kind.as_str());
-    let kind = format_ident!("{}", suffix);
+    let kind = format_ident!(
+        "{}",
+        match f.kind {
+            Kind::Extended => "Extended",
+            _ => suffix,
+        }
+    );
     let n = f.dimension();
     let k = f.known.len();
     let Compiled {
@@ -301,7 +309,38 @@ fn formulation_type(
         unknown_names.join(", "),
         known_names.join(", ")
     );
-    let ctor_doc = format!("The {} formulation with these parameters.", f.kind.as_str());
+    // The extended form is derived at the default parameter values (its structure depends
+    // on them, `crate::extended`), so it exists for those values only.
+    let fixed = f.kind == Kind::Extended;
+    let ctor_doc = if fixed {
+        format!(
+            "The {} formulation, derived at the default parameter values (which derivatives \
+             are hidden constraints depends on them): `None` for any other values. For \
+             others, use the run-time tape (`servo solve --param`).",
+            f.kind.as_str()
+        )
+    } else {
+        format!("The {} formulation with these parameters.", f.kind.as_str())
+    };
+    let parameter_api = if fixed {
+        quote! {
+            fn new(params: #model_name) -> Self {
+                #ty { params, invariants: Self::eval_invariants(&params) }
+            }
+        }
+    } else {
+        quote! {
+            /// The formulation with these parameters.
+            pub fn new(params: #model_name) -> Self {
+                #ty { params, invariants: Self::eval_invariants(&params) }
+            }
+
+            /// Change the parameter values (re-evaluates the invariants).
+            pub fn set_params(&mut self, params: #model_name) {
+                *self = Self::new(params);
+            }
+        }
+    };
     let nn = n * n;
     let item = quote! {
         #[doc = #doc]
@@ -314,19 +353,11 @@ fn formulation_type(
 
         #[allow(non_snake_case, dead_code, clippy::all)]
         impl #ty {
-            /// The formulation with these parameters.
-            pub fn new(params: #model_name) -> Self {
-                #ty { params, invariants: Self::eval_invariants(&params) }
-            }
+            #parameter_api
 
             /// The parameter values.
             pub fn params(&self) -> &#model_name {
                 &self.params
-            }
-
-            /// Change the parameter values (re-evaluates the invariants).
-            pub fn set_params(&mut self, params: #model_name) {
-                *self = Self::new(params);
             }
 
             #[doc = #invariants_doc]
@@ -414,9 +445,22 @@ fn formulation_type(
             }
         }
     };
-    let constructor = quote! {
-        #[doc = #ctor_doc]
-        pub fn #ctor(self) -> #ty { #ty::new(self) }
+    let constructor = if fixed {
+        quote! {
+            #[doc = #ctor_doc]
+            pub fn #ctor(self) -> ::core::option::Option<#ty> {
+                if self == <Self as ::core::default::Default>::default() {
+                    ::core::option::Option::Some(#ty::new(self))
+                } else {
+                    ::core::option::Option::None
+                }
+            }
+        }
+    } else {
+        quote! {
+            #[doc = #ctor_doc]
+            pub fn #ctor(self) -> #ty { #ty::new(self) }
+        }
     };
     Ok((item, constructor))
 }

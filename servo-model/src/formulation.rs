@@ -32,6 +32,10 @@ pub enum Kind {
     Projected,
     /// Sect. 3.2.3, generalized by the coordinate change of Sect. 3.2.2.
     Substituted,
+    /// Index 1 by minimal extension (Kunkel–Mehrmann; Altmann & Heiland for
+    /// servo-constraints): the hidden constraints added, with dummy unknowns for as many
+    /// derivatives ([`crate::extended`]).
+    Extended,
     /// The model with the inputs given.
     Forward,
 }
@@ -43,15 +47,17 @@ impl Kind {
             Kind::Original => "original",
             Kind::Projected => "projected",
             Kind::Substituted => "substituted",
+            Kind::Extended => "extended",
             Kind::Forward => "forward",
         }
     }
 
     /// Every form, in a fixed order.
-    pub const ALL: [Kind; 4] = [
+    pub const ALL: [Kind; 5] = [
         Kind::Original,
         Kind::Projected,
         Kind::Substituted,
+        Kind::Extended,
         Kind::Forward,
     ];
 }
@@ -161,6 +167,7 @@ pub fn formulate(model: &mut Model, kind: Kind) -> Result<Formulation, Formulati
         Kind::Original => original(model),
         Kind::Projected => projected(model),
         Kind::Substituted => substituted(model),
+        Kind::Extended => crate::extended::extended(model),
         Kind::Forward => forward(model),
     }
 }
@@ -179,7 +186,7 @@ pub fn available(model: &mut Model) -> (Vec<Formulation>, Vec<(Kind, Formulation
     (ok, not)
 }
 
-fn dot(cas: &mut Cas, s: Symbol) -> Symbol {
+pub(crate) fn dot(cas: &mut Cas, s: Symbol) -> Symbol {
     let name = format!("dot({})", cas.symbol_name(s));
     cas.symbol(&name)
 }
@@ -201,7 +208,7 @@ fn references(model: &mut Model, order: usize) -> (Vec<Symbol>, Vec<Vec<Symbol>>
 }
 
 /// Equations of motion rows `M v̇ − q − C_gᵀλ − B u`, with `v̇` the `dot(v)` symbols.
-fn motion_rows(model: &mut Model, lambdas: &[Symbol]) -> Vec<ExprId> {
+pub(crate) fn motion_rows(model: &mut Model, lambdas: &[Symbol]) -> Vec<ExprId> {
     let n = model.coordinates.len();
     let cg = constraint_jacobian(model);
     let vdots: Vec<Symbol> = model
@@ -234,7 +241,7 @@ fn motion_rows(model: &mut Model, lambdas: &[Symbol]) -> Vec<ExprId> {
     rows
 }
 
-fn kinematic_rows(model: &mut Model) -> Vec<ExprId> {
+pub(crate) fn kinematic_rows(model: &mut Model) -> Vec<ExprId> {
     let mut rows = Vec::new();
     for (y, v) in model
         .coordinates
@@ -250,7 +257,7 @@ fn kinematic_rows(model: &mut Model) -> Vec<ExprId> {
     rows
 }
 
-fn state_rows(model: &mut Model) -> Vec<ExprId> {
+pub(crate) fn state_rows(model: &mut Model) -> Vec<ExprId> {
     let mut rows = Vec::new();
     for (w, f) in model.states.clone().iter().zip(model.dynamics.clone()) {
         let wd = dot(&mut model.cas, *w);
@@ -261,7 +268,7 @@ fn state_rows(model: &mut Model) -> Vec<ExprId> {
 }
 
 /// Assemble a formulation: derivatives, differential flags, Jacobians.
-fn assemble(
+pub(crate) fn assemble(
     model: &mut Model,
     kind: Kind,
     unknowns: Vec<Symbol>,

@@ -14,6 +14,7 @@ pub mod compiled;
 pub mod diagnostic;
 pub mod emit;
 pub mod expand;
+pub mod extended;
 pub mod formulation;
 pub mod lower;
 pub mod model;

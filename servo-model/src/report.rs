@@ -107,6 +107,7 @@ pub fn text_report(a: &Analysis) -> String {
         };
         let _ = writeln!(out, "  minimum phase      {mp}");
     }
+    let nmp = NonMinimumPhase::of(a);
     if let Some(g) = &a.transfer_function {
         let _ = writeln!(out, "  G(s)               {g}");
     }
@@ -128,6 +129,12 @@ pub fn text_report(a: &Analysis) -> String {
     }
     let _ = writeln!(out);
     let _ = writeln!(out, "{}", a.verdict());
+    if let Some(line) = nmp.unstable_sentence() {
+        let _ = writeln!(out, "{line}");
+    }
+    if let Some(line) = nmp.marginal_sentence() {
+        let _ = writeln!(out, "{line}");
+    }
     for w in &a.warnings {
         let _ = writeln!(out, "warning: {w}");
     }
@@ -141,5 +148,148 @@ fn trim(v: f64) -> String {
     }
     let s = format!("{v:.6}");
     let s = s.trim_end_matches('0').trim_end_matches('.');
-    s.to_owned()
+    if s == "-0" {
+        "0".to_owned()
+    } else {
+        s.to_owned()
+    }
+}
+
+/// A zero is taken to be off the imaginary axis when |Re z| > MARGIN (1 + |z|): the tolerance
+/// of `Analysis::minimum_phase` (`analysis.rs`, which calls a model minimum phase when every
+/// zero has Re z < −MARGIN (1 + |z|)).
+const MARGIN: f64 = 1e-9;
+
+/// Why a model is not minimum phase: its zeros in the closed right half-plane, split into
+/// those with Re z > MARGIN (1 + |z|) (the zero dynamics grows exponentially: the inverse
+/// model cannot be integrated forward in time) and those on the imaginary axis within that
+/// tolerance (only marginally stable). Both are empty unless `minimum_phase == Some(false)`:
+/// nothing is claimed where the analysis left minimum phase undecided.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct NonMinimumPhase {
+    /// Zeros with positive real part, `[re, im]`, in the analysis' order.
+    pub unstable: Vec<[f64; 2]>,
+    /// Zeros on the imaginary axis (within the tolerance).
+    pub marginal: Vec<[f64; 2]>,
+}
+
+impl NonMinimumPhase {
+    /// The zeros of `a` outside the open left half-plane.
+    pub fn of(a: &Analysis) -> NonMinimumPhase {
+        let mut out = NonMinimumPhase::default();
+        if a.minimum_phase != Some(false) {
+            return out;
+        }
+        for z in &a.zero_dynamics_eigenvalues {
+            let tau = MARGIN * (1.0 + z[0].hypot(z[1]));
+            if z[0] > tau {
+                out.unstable.push(*z);
+            } else if z[0] >= -tau {
+                out.marginal.push(*z);
+            }
+        }
+        // Slowest first (and −ω before +ω, so conjugates stay adjacent): the real part of
+        // these is rounding noise, which orders the analysis' list at random.
+        out.marginal.sort_by(|a, b| {
+            a[1].abs()
+                .total_cmp(&b[1].abs())
+                .then(a[1].total_cmp(&b[1]))
+        });
+        out
+    }
+
+    /// "non-minimum phase: unstable zeros 5 — …", where there are such zeros.
+    pub fn unstable_sentence(&self) -> Option<String> {
+        (!self.unstable.is_empty()).then(|| {
+            format!(
+                "non-minimum phase: unstable zero{} {} — the inverse model cannot be integrated forward in time (its internal dynamics grows without bound); stable inversion needs a boundary value problem",
+                if self.unstable.len() == 1 { "" } else { "s" },
+                format_zeros(&self.unstable)
+            )
+        })
+    }
+
+    /// "not minimum phase: zeros on the imaginary axis ±2.236068i — …", where there are such
+    /// zeros.
+    pub fn marginal_sentence(&self) -> Option<String> {
+        (!self.marginal.is_empty()).then(|| {
+            format!(
+                "not minimum phase: zero{} on the imaginary axis {} — the internal dynamics of the inverse model does not decay (it oscillates, or drifts where a zero is at 0 or repeated); forward integration keeps every initial error",
+                if self.marginal.len() == 1 { "" } else { "s" },
+                format_zeros(&self.marginal)
+            )
+        })
+    }
+}
+
+/// Zeros for people: `5`, `1.2±0.3i` for a conjugate pair, `±2.236068i` on the imaginary
+/// axis, at most six decimals.
+pub fn format_zeros(zeros: &[[f64; 2]]) -> String {
+    let re = |z: &[f64; 2]| {
+        let tau = MARGIN * (1.0 + z[0].hypot(z[1]));
+        if z[0].abs() <= tau { 0.0 } else { z[0] }
+    };
+    let mut parts = Vec::new();
+    let mut i = 0;
+    while i < zeros.len() {
+        let z = zeros[i];
+        let tau = MARGIN * (1.0 + z[0].hypot(z[1]));
+        let real = trim(re(&z));
+        if z[1].abs() <= tau {
+            parts.push(real);
+            i += 1;
+            continue;
+        }
+        let conjugate = zeros
+            .get(i + 1)
+            .is_some_and(|w| (w[0] - z[0]).abs() <= tau && (w[1] + z[1]).abs() <= tau);
+        let im = trim(z[1].abs());
+        // `±2.236068i` rather than `0±2.236068i` on the imaginary axis.
+        let head = if real == "0" { String::new() } else { real };
+        let sign = match (conjugate, z[1] < 0.0, head.is_empty()) {
+            (true, _, _) => "±",
+            (false, true, _) => "-",
+            (false, false, true) => "",
+            (false, false, false) => "+",
+        };
+        parts.push(format!("{head}{sign}{im}i"));
+        i += if conjugate { 2 } else { 1 };
+    }
+    if parts.len() > LISTED {
+        let more = parts.len() - LISTED;
+        parts.truncate(LISTED);
+        parts.push(format!(
+            "… and {more} more (`servo analyze --json` lists them all)"
+        ));
+    }
+    parts.join(", ")
+}
+
+/// How many zeros (a conjugate pair counts once) a message names before it says "and N more".
+const LISTED: usize = 12;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn zeros_are_printed_compactly() {
+        assert_eq!(format_zeros(&[[5.000000000000003, 0.0]]), "5");
+        assert_eq!(
+            format_zeros(&[[0.5, 0.0], [1.2, -0.3], [1.2, 0.3]]),
+            "0.5, 1.2±0.3i"
+        );
+        assert_eq!(
+            format_zeros(&[[1e-16, -5f64.sqrt()], [-1e-16, 5f64.sqrt()]]),
+            "±2.236068i"
+        );
+        assert_eq!(format_zeros(&[[0.25, 1.0]]), "0.25+1i");
+        assert_eq!(format_zeros(&[[0.0, -1.0]]), "-1i");
+        assert_eq!(format_zeros(&[]), "");
+        let many: Vec<[f64; 2]> = (1..=14).map(|k| [-(k as f64), 0.0]).collect();
+        assert_eq!(
+            format_zeros(&many),
+            "-1, -2, -3, -4, -5, -6, -7, -8, -9, -10, -11, -12, … and 2 more (`servo analyze --json` lists them all)"
+        );
+    }
 }

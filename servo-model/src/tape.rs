@@ -38,6 +38,7 @@ pub fn build(
         Kind::Original => FormulationKind::Original,
         Kind::Projected => FormulationKind::Projected,
         Kind::Substituted => FormulationKind::Substituted,
+        Kind::Extended => FormulationKind::Extended,
         Kind::Forward => FormulationKind::Forward,
     };
     let Compiled {

@@ -17,6 +17,9 @@ pub enum FormulationKind {
     Projected,
     /// Seed Sect. 3.2.3: the servo-constraints substituted into the equations of motion.
     Substituted,
+    /// Index 1 by minimal extension: the hidden constraints added, with dummy unknowns for as
+    /// many derivatives.
+    Extended,
     /// The model itself with the inputs given (`known` = u), for forward simulation.
     Forward,
 }
@@ -28,6 +31,7 @@ impl FormulationKind {
             FormulationKind::Original => "original",
             FormulationKind::Projected => "projected",
             FormulationKind::Substituted => "substituted",
+            FormulationKind::Extended => "extended",
             FormulationKind::Forward => "forward",
         }
     }
