@@ -1,8 +1,9 @@
 //! Seed Sect. 4.3 (Table 5, Fig. 14): the undamped chain of f = 2, 3, 4 masses (m = 1 kg,
 //! k = 5 N/m, d = 0), z_d from 0 to 2 m in 15 s (smoothstep with s = 2f, the relative degree),
 //! solved by implicit Euler in the original, projected and substituted forms, against the
-//! analytic inverse derived here, independently of the compiler, by the recursive
-//! elimination of Eqs. 4.70–4.73.
+//! analytic inverse derived independently of the compiler by the recursive elimination of
+//! Eqs. 4.70–4.73 (tests/support/chain_analytic.rs, shared with tests/chain_analytic.rs, which
+//! checks it against 1/G(s) for f = 2 … 10, and tests/extended_chain.rs).
 //!
 //! The derivation. Mass i (1 ≤ i < f): m_i ẍ_i = −k_i (x_i − x_{i−1}) + k_{i+1} (x_{i+1} − x_i)
 //! with x_0 ≡ 0 (k_1 is the wall spring); the last mass: m_f ẍ_f = −k_f (x_f − x_{f−1}) + F;
@@ -10,7 +11,8 @@
 //!   x_{i+1} = x_i + (m_i ẍ_i + k_i (x_i − x_{i−1})) / k_{i+1}
 //! (Eq. 4.71 for i = 1), so by induction every x_i is a polynomial in D² applied to z; the last
 //! equation gives F = m_f ẍ_f + k_f (x_f − x_{f−1}), a combination of z, z̈, …, z^(2f)
-//! (Eq. 4.74 for f = 2). A polynomial is a coefficient vector `c`, `c[j]` multiplying z^(2j).
+//! (Eq. 4.74 for f = 2). An operator is a coefficient vector `c`, `c[j]` multiplying z^(j)
+//! (only even j occur).
 //!
 //! By hand, with equal m and k and a = m/k, the recursion gives
 //!   f = 2: x_2 = 2 + a D²,                  F/k = 1 + 3a D² + a² D⁴,
@@ -32,9 +34,15 @@
 // Index loops read like the linear algebra they implement.
 #![allow(clippy::needless_range_loop)]
 
+#[path = "support/chain_analytic.rs"]
+mod chain_analytic;
+
 use std::collections::HashMap;
 use std::time::Instant;
 
+use chain_analytic::{
+    apply, binomial, elimination, elimination_equal, poly_at, transfer_function_at,
+};
 use servo_model::Kind;
 use servo_runtime::tape::TapeDae;
 use servo_runtime::{
@@ -47,102 +55,6 @@ const K: f64 = 5.0;
 const T_END: f64 = 15.0;
 const STEPS: [f64; 5] = [0.1, 0.05, 0.02, 0.01, 0.005];
 
-// ---------------------------------------------------------------------------------------
-// The analytic inverse: polynomial arithmetic on coefficient vectors in D².
-
-fn poly_add(a: &[f64], b: &[f64]) -> Vec<f64> {
-    let n = a.len().max(b.len());
-    (0..n)
-        .map(|j| a.get(j).copied().unwrap_or(0.0) + b.get(j).copied().unwrap_or(0.0))
-        .collect()
-}
-
-fn poly_scale(a: &[f64], c: f64) -> Vec<f64> {
-    a.iter().map(|x| c * x).collect()
-}
-
-/// D² a: every z^(2j) becomes z^(2j+2).
-fn poly_d2(a: &[f64]) -> Vec<f64> {
-    let mut out = vec![0.0];
-    out.extend_from_slice(a);
-    out
-}
-
-/// The coefficient vectors of x_1 … x_f and of F for masses `m[0..f]` (m_1 … m_f) and springs
-/// `k[0..f]` (k_1 the wall spring, k_i between masses i − 1 and i).
-fn chain_inverse(m: &[f64], k: &[f64]) -> (Vec<Vec<f64>>, Vec<f64>) {
-    let f = m.len();
-    assert_eq!(k.len(), f);
-    // x[0] is the wall (x_0 ≡ 0), x[1] = z.
-    let mut x: Vec<Vec<f64>> = vec![vec![0.0], vec![1.0]];
-    for i in 1..f {
-        // x_{i+1} = x_i + (m_i D² x_i + k_i (x_i − x_{i−1})) / k_{i+1}
-        let (mi, ki, kn) = (m[i - 1], k[i - 1], k[i]);
-        let inertia = poly_scale(&poly_d2(&x[i]), mi);
-        let spring = poly_scale(&poly_add(&x[i], &poly_scale(&x[i - 1], -1.0)), ki);
-        let next = poly_add(&x[i], &poly_scale(&poly_add(&inertia, &spring), 1.0 / kn));
-        x.push(next);
-    }
-    // F = m_f D² x_f + k_f (x_f − x_{f−1})
-    let inertia = poly_scale(&poly_d2(&x[f]), m[f - 1]);
-    let spring = poly_scale(&poly_add(&x[f], &poly_scale(&x[f - 1], -1.0)), k[f - 1]);
-    let force = poly_add(&inertia, &spring);
-    (x[1..].to_vec(), force)
-}
-
-/// Σ_j c_j d[2j]: the combination applied to z, z', z'', … (`d[i]` = z^(i)).
-fn apply(c: &[f64], d: &[f64]) -> f64 {
-    c.iter().enumerate().map(|(j, cj)| cj * d[2 * j]).sum()
-}
-
-/// Σ_j c_j s^(2j).
-fn poly_at(c: &[f64], s: f64) -> f64 {
-    c.iter()
-        .enumerate()
-        .map(|(j, cj)| cj * s.powi(2 * j as i32))
-        .sum()
-}
-
-fn binomial(n: u64, k: u64) -> f64 {
-    (0..k).fold(1.0, |r, i| r * (n - i) as f64 / (i + 1) as f64)
-}
-
-/// G(s) = e_1ᵀ (M s² + K)⁻¹ e_f for the chain (Eqs. 4.57, 4.59, 4.60 with D = 0), by Gaussian
-/// elimination with partial pivoting on the dense matrix.
-fn transfer_function(m: &[f64], k: &[f64], s: f64) -> f64 {
-    let f = m.len();
-    let mut a = vec![vec![0.0; f + 1]; f];
-    for i in 0..f {
-        a[i][i] = m[i] * s * s + k[i] + if i + 1 < f { k[i + 1] } else { 0.0 };
-        if i + 1 < f {
-            a[i][i + 1] = -k[i + 1];
-            a[i + 1][i] = -k[i + 1];
-        }
-    }
-    a[f - 1][f] = 1.0; // right-hand side B = e_f
-    for c in 0..f {
-        let p = (c..f)
-            .max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs()))
-            .unwrap();
-        a.swap(c, p);
-        for r in c + 1..f {
-            let l = a[r][c] / a[c][c];
-            for q in c..=f {
-                a[r][q] -= l * a[c][q];
-            }
-        }
-    }
-    let mut x = vec![0.0; f];
-    for r in (0..f).rev() {
-        let mut v = a[r][f];
-        for q in r + 1..f {
-            v -= a[r][q] * x[q];
-        }
-        x[r] = v / a[r][r];
-    }
-    x[0]
-}
-
 fn close(a: f64, b: f64, rel: f64) -> bool {
     (a - b).abs() <= rel * (1.0 + a.abs().max(b.abs()))
 }
@@ -152,50 +64,65 @@ fn analytic_inverse_matches_eq_4_74_the_hand_forms_and_the_transfer_function() {
     // Eq. 4.74 for f = 2 with distinct parameters (so that a swapped index shows):
     // F = m1 m2/k2 z⁗ + (k1 + k2) m2/k2 ẍ1 − k2 (x1 − x2), x2 from Eq. 4.71.
     let (m1, m2, k1, k2) = (1.3, 0.7, 4.0, 6.5);
-    let (x, force) = chain_inverse(&[m1, m2], &[k1, k2]);
+    let inv = elimination(&[m1, m2], &[k1, k2]);
+    let (x, force) = (inv.x, inv.force);
     for d in [[0.3, 0.0, -1.2, 0.0, 2.5], [1.7, 0.0, 0.4, 0.0, -0.9]] {
         let (z, zdd, z4) = (d[0], d[2], d[4]);
         let x2 = (m1 * zdd + (k1 + k2) * z) / k2; // Eq. 4.71
-        assert!(close(apply(&x[1], &d), x2, 1e-14), "x2 against Eq. 4.71");
+        assert!(close(apply(&x[1], &d, 0), x2, 1e-14), "x2 against Eq. 4.71");
         let eq_4_74 = m1 * m2 / k2 * z4 + (k1 + k2) * m2 / k2 * zdd - k2 * (z - x2);
         assert!(
-            close(apply(&force, &d), eq_4_74, 1e-14),
+            close(apply(&force, &d, 0), eq_4_74, 1e-14),
             "F against Eq. 4.74"
         );
     }
     // k2 F is the denominator of Eq. 4.69: m1 m2 s⁴ + (m1 k2 + m2 k1 + m2 k2) s² + k1 k2.
     let den = [k1 * k2, m1 * k2 + m2 * k1 + m2 * k2, m1 * m2];
     for j in 0..3 {
-        assert!(close(k2 * force[j], den[j], 1e-14), "Eq. 4.69, s^{}", 2 * j);
+        assert!(
+            close(k2 * force[2 * j], den[j], 1e-14),
+            "Eq. 4.69, s^{}",
+            2 * j
+        );
     }
 
     // Equal parameters (Table 5): the hand forms of the module comment.
     let a = M / K;
-    let (x, force) = chain_inverse(&[M; 2], &[K; 2]);
-    assert_eq!(x[1].len(), 2);
-    assert!(close(x[1][0], 2.0, 1e-15) && close(x[1][1], a, 1e-15));
+    let inv = elimination_equal(2, M, K);
+    let (x, force) = (inv.x, inv.force);
+    assert_eq!(x[1].len(), 3);
+    assert!(close(x[1][0], 2.0, 1e-15) && x[1][1] == 0.0 && close(x[1][2], a, 1e-15));
     let hand_f2 = [K * K, 3.0 * K * M, M * M]; // (m² s⁴ + 3km s² + k²) / k
     for j in 0..3 {
-        assert!(close(force[j], hand_f2[j] / K, 1e-15), "f = 2, s^{}", 2 * j);
+        assert!(
+            close(force[2 * j], hand_f2[j] / K, 1e-15),
+            "f = 2, s^{}",
+            2 * j
+        );
     }
     let hand_last = [
         vec![3.0, 4.0 * a, a * a],
         vec![4.0, 10.0 * a, 6.0 * a * a, a * a * a],
     ];
     for (f, last) in [(3usize, &hand_last[0]), (4, &hand_last[1])] {
-        let (x, force) = chain_inverse(&vec![M; f], &vec![K; f]);
-        assert_eq!(x[f - 1].len(), last.len());
+        let inv = elimination_equal(f, M, K);
+        let (x, force) = (inv.x, inv.force);
+        assert_eq!(x[f - 1].len(), 2 * last.len() - 1);
         for j in 0..last.len() {
             assert!(
-                close(x[f - 1][j], last[j], 1e-14),
+                close(x[f - 1][2 * j], last[j], 1e-14),
                 "f = {f}: x_f, s^{}",
                 2 * j
             );
         }
-        assert_eq!(force.len(), f + 1, "F has z … z^(2f): relative degree 2f");
+        assert_eq!(
+            force.len(),
+            2 * f + 1,
+            "F has z … z^(2f): relative degree 2f"
+        );
         for j in 0..=f {
-            let hand = K * binomial((f + j) as u64, 2 * j as u64) * a.powi(j as i32);
-            assert!(close(force[j], hand, 1e-14), "f = {f}: F, s^{}", 2 * j);
+            let hand = K * binomial((f + j) as u64, 2 * j as u64) as f64 * a.powi(j as i32);
+            assert!(close(force[2 * j], hand, 1e-14), "f = {f}: F, s^{}", 2 * j);
         }
         // Statics: x_i = i z (mass 2 travels twice the distance of mass 1, Fig. 13).
         for (i, xi) in x.iter().enumerate() {
@@ -209,9 +136,9 @@ fn analytic_inverse_matches_eq_4_74_the_hand_forms_and_the_transfer_function() {
         let distinct_m: Vec<f64> = (0..f).map(|i| 0.8 + 0.3 * i as f64).collect();
         let distinct_k: Vec<f64> = (0..f).map(|i| 6.0 - 0.7 * i as f64).collect();
         for (m, k) in [(vec![M; f], vec![K; f]), (distinct_m, distinct_k)] {
-            let (_, force) = chain_inverse(&m, &k);
+            let force = elimination(&m, &k).force;
             for s in [0.0, 0.4, 1.1, 2.7] {
-                let g = transfer_function(&m, &k, s);
+                let g = transfer_function_at(&m, &k, s);
                 assert!(
                     close(poly_at(&force, s), 1.0 / g, 1e-12),
                     "f = {f}, s = {s}: {} vs 1/G = {}",
@@ -332,7 +259,7 @@ impl Run {
 /// e_max = max_t |F(t) − F_exact(t)| (Eq. 4.20) over the steps t_n = n Δt in (0, 15].
 fn solve(mut dae: Dyn, f: usize, dt: f64) -> Solved {
     let traj = Smoothstep::new(0.0, 2.0, 0.0, T_END, 2 * f).unwrap();
-    let (_, force) = chain_inverse(&vec![M; f], &vec![K; f]);
+    let force = elimination_equal(f, M, K).force;
     let n = dae.dimension();
     let kn = dae.known_len();
     let u = (0..n)
@@ -375,7 +302,7 @@ fn integrate(
             return Run::Failed(e.to_string(), worst);
         }
         traj.derivatives(i as f64 * dt, &mut d);
-        let err = (it.state()[u] - apply(force, &d)).abs();
+        let err = (it.state()[u] - apply(force, &d, 0)).abs();
         if !err.is_finite() {
             return Run::Failed(format!("non-finite F at step {i}"), worst);
         }

@@ -1,0 +1,431 @@
+//! Issue 8: the undamped f-mass chain (models/chain.servo, m = 1 kg, k = 5 N/m, d = 0; the
+//! original inverse model has index 2f + 1, up to 21) in the `extended` formulation (index 1
+//! by minimal extension), f = 2 … 10, solved at Δt = 0.01 s by BDF5 and 3-stage Radau IIA,
+//! against the analytic flat inverse of tests/support/chain_analytic.rs (the elimination of
+//! Eqs. 4.70–4.74, checked against 1/G(s) in tests/chain_analytic.rs).
+//!
+//! The reference is the seed's (Sect. 4.3): z_d from 0 to 2 m in 15 s, smoothstep with
+//! s = 2f (F continuous); the run covers the whole transition, 0 ≤ t ≤ 15 s, where z_d is one
+//! polynomial, so every method can reach its full order. The error is relative:
+//!   e_max = max_n |F(t_n) − F_analytic(t_n)| / max_n |F_analytic(t_n)|,  t_n = n Δt,
+//! and the bound of issue 8 is e_max ≤ 1e-6 for the best method at every f. Measured
+//! (debug build, 20 s): 2e-14 at f = 2 growing to 1.3e-9 (BDF5) and 1.4e-9 (Radau IIA) at
+//! f = 10; the two methods differ from each other by as much as from the reference, while
+//! the reference evaluated two ways agrees to 7e-14, so this is the solvers' rounding.
+//!
+//! Orders. The undamped chain is flat: in the extended form every unknown is algebraic, F
+//! is exact to rounding at every Δt and shows no order
+//! (`extended_flat_chain_f3_is_exact_at_every_step`). The orders are measured on the damped
+//! chain instead (d = 1, f = 3: two differential unknowns for the internal dynamics), against
+//! the exact `chain_analytic::damped_force` (`extended_damped_chain_orders_f3`).
+//!
+//! The harness itself is exercised on an existing form by
+//! `harness_reproduces_implicit_euler_on_the_substituted_form`.
+//!
+//! `cargo test -p models --test extended_chain -- --nocapture` prints the table and the
+//! measured orders (BDF2 … BDF5 and Radau IIA with 2 and 3 stages, Δt halving).
+
+#![allow(clippy::needless_range_loop)]
+
+#[path = "support/chain_analytic.rs"]
+mod chain_analytic;
+
+use std::collections::HashMap;
+use std::time::Instant;
+
+use chain_analytic::Reference;
+use servo_model::Kind;
+use servo_runtime::tape::TapeDae;
+use servo_runtime::{
+    Buffers, Dae, Integrator, Method, NewtonOptions, Smoothstep, Trajectory,
+    consistent_initial_values,
+};
+
+/// Issue 8's step and bound.
+const DT: f64 = 0.01;
+const BOUND: f64 = 1e-6;
+/// The whole transition of z_d.
+const T_END: f64 = chain_analytic::TF;
+
+/// The `extended` form, if servo-model has it (looked up by name so that this file compiles
+/// either way).
+/// models/chain.servo with `const f`, in form `kind`, as a run-time tape.
+fn chain_tape(f: usize, kind: Kind) -> Result<TapeDae, String> {
+    chain_tape_damped(f, kind, None)
+}
+
+/// The same with the damper default `d = 0.0` of the file replaced by `d`.
+fn chain_tape_damped(f: usize, kind: Kind, d: Option<&str>) -> Result<TapeDae, String> {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/chain.servo");
+    let mut src = std::fs::read_to_string(path).map_err(|e| e.to_string())?;
+    if let Some(d) = d {
+        assert!(
+            src.contains("d = 0.0"),
+            "chain.servo: the damper default moved"
+        );
+        src = src.replace("d = 0.0", &format!("d = {d}"));
+    }
+    let consts: HashMap<String, i64> = [("f".to_string(), f as i64)].into();
+    let mut models =
+        servo_model::compile_source(&src, &consts).map_err(|d| d.render(path, &src))?;
+    let mut model = models.remove(0);
+    let form = servo_model::formulate(&mut model, kind).map_err(|e| e.to_string())?;
+    servo_model::tape::build(&mut model, &form, &HashMap::new()).map_err(|e| e.to_string())
+}
+
+fn method_name(m: Method) -> String {
+    match m {
+        Method::ImplicitEuler => "implicit Euler".into(),
+        Method::LinearImplicitEuler => "linear implicit Euler".into(),
+        Method::Bdf(k) => format!("BDF{k}"),
+        Method::RadauIIA(s) => format!("Radau IIA {s}-stage"),
+    }
+}
+
+/// The classical order (Radau IIA: 2s − 1, also for the algebraic components of an index-1
+/// DAE, the method being stiffly accurate).
+fn method_order(m: Method) -> f64 {
+    match m {
+        Method::ImplicitEuler | Method::LinearImplicitEuler => 1.0,
+        Method::Bdf(k) => k as f64,
+        Method::RadauIIA(s) => (2 * s - 1) as f64,
+    }
+}
+
+/// One solve.
+#[derive(Debug, Clone)]
+struct Outcome {
+    /// max_n |F − F_analytic|.
+    e_abs: f64,
+    /// max_n |F_analytic|.
+    f_max: f64,
+    /// Steps taken.
+    steps: usize,
+}
+
+impl Outcome {
+    fn e_rel(&self) -> f64 {
+        self.e_abs / self.f_max
+    }
+}
+
+/// Solve the inverse model `dae` of the f-mass chain from the static equilibrium at t = 0
+/// to T_END with fixed step `dt`; the error of the unknown `F` at every t_n (t_0 included)
+/// against the analytic reference. Errors name the failing step.
+fn run(dae: TapeDae, r: &Reference, method: Method, dt: f64) -> Result<Outcome, String> {
+    assert!(
+        dae.known_len() <= 2 * r.f + 1,
+        "known signals: {}",
+        dae.known_len()
+    );
+    run_against(dae, &r.traj, &|t| r.force_at(t), method, dt)
+}
+
+/// [`run`] against any reference input `exact(t)` along `traj`.
+fn run_against(
+    mut dae: TapeDae,
+    traj: &Smoothstep,
+    exact: &dyn Fn(f64) -> f64,
+    method: Method,
+    dt: f64,
+) -> Result<Outcome, String> {
+    let n = dae.dimension();
+    let kn = dae.known_len();
+    // The known signals are z_d, z_d', …, z_d^(kn−1) (formulation.rs conventions).
+    assert!(kn >= 1, "known signals: {kn}");
+    let u = (0..n)
+        .find(|&i| dae.unknown_name(i) == "F")
+        .ok_or("no unknown named F")?;
+    let traj = *traj;
+    let mut real = vec![0.0; Buffers::real_len(n, kn)];
+    let mut piv = vec![0; Buffers::pivots_len(n)];
+    let mut k0 = vec![0.0; kn];
+    traj.derivatives(0.0, &mut k0);
+    let mut w = vec![0.0; n];
+    let opts = NewtonOptions::default();
+    let mut bufs = Buffers {
+        real: &mut real,
+        pivots: &mut piv,
+    };
+    consistent_initial_values(&mut dae, 0.0, &k0, &mut w, &mut bufs, opts)
+        .map_err(|e| format!("initial values: {e}"))?;
+    let f0 = exact(0.0);
+    let mut e_abs = (w[u] - f0).abs();
+    let mut f_max = f0.abs();
+    let mut it = Integrator::new(dae, method, opts, 0.0, &w, bufs).map_err(|e| e.to_string())?;
+    let steps = (T_END / dt).round() as usize;
+    for i in 1..=steps {
+        it.step_with(dt, |t, out| traj.derivatives(t, out))
+            .map_err(|e| e.to_string())?;
+        let fe = exact(i as f64 * dt);
+        let err = (it.state()[u] - fe).abs();
+        if !err.is_finite() {
+            return Err(format!("non-finite F at step {i}"));
+        }
+        e_abs = e_abs.max(err);
+        f_max = f_max.max(fe.abs());
+    }
+    Ok(Outcome {
+        e_abs,
+        f_max,
+        steps,
+    })
+}
+
+fn slope(e1: f64, e2: f64, dt1: f64, dt2: f64) -> f64 {
+    (e1 / e2).ln() / (dt1 / dt2).ln()
+}
+
+/// The harness on a form that exists today: implicit Euler on the substituted f = 2 chain
+/// is first order (seed Fig. 14), so e_max halves with Δt. BDF2 is printed, not asserted:
+/// on this higher-index form it drops to first order too (measured 0.97), the order
+/// reduction the extended form is there to remove.
+#[test]
+fn harness_reproduces_implicit_euler_on_the_substituted_form() {
+    let f = 2;
+    let r = Reference::new(f, 2 * f);
+    let tape = chain_tape(f, Kind::Substituted).expect("substituted f = 2");
+    for (method, lo, hi) in [
+        (Method::ImplicitEuler, 0.8, 1.2),
+        (Method::Bdf(2), 0.0, 9.0),
+    ] {
+        let a = run(tape.clone(), &r, method, 0.02).expect("Δt = 0.02");
+        let b = run(tape.clone(), &r, method, 0.01).expect("Δt = 0.01");
+        let p = slope(a.e_abs, b.e_abs, 0.02, 0.01);
+        eprintln!(
+            "harness check, substituted f = 2, {}: e_max = {:.3e} N, {:.3e} N at Δt = 0.02, 0.01 (max|F| = {:.4} N), order {p:.2}",
+            method_name(method),
+            a.e_abs,
+            b.e_abs,
+            b.f_max
+        );
+        assert!(b.steps == 1500 && b.f_max > 9.9, "{b:?}");
+        assert!((lo..=hi).contains(&p), "{}: order {p}", method_name(method));
+    }
+}
+
+/// Issue 8's table: f = 2 … 10 at Δt = 0.01, the best of BDF5 and Radau IIA (3 stages)
+/// within e_max ≤ 1e-6.
+#[test]
+fn extended_chain_f2_to_10_at_dt_0_01() {
+    let kind = Kind::Extended;
+    let started = Instant::now();
+    let methods = [Method::Bdf(5), Method::RadauIIA(3)];
+    eprintln!(
+        "\nissue 8: the undamped f-mass chain, {} form, Δt = {DT} s, 0 ≤ t ≤ {T_END} s, \
+         smoothstep s = 2f;\ne_max = max_t |F − F_analytic| / max_t |F_analytic|",
+        kind.as_str()
+    );
+    eprintln!(
+        "{:>3} {:>6} {:>4} {:>20} {:>12} {:>12} {:>9}",
+        "f", "index", "N", "method", "e_max (rel)", "|F−F_a| [N]", "time"
+    );
+    let mut failures = Vec::new();
+    for f in 2..=10 {
+        let r = Reference::new(f, 2 * f);
+        let t_build = Instant::now();
+        let tape = chain_tape(f, kind).unwrap_or_else(|e| panic!("f = {f}: {e}"));
+        let build = t_build.elapsed();
+        let n = tape.dimension();
+        let mut best = f64::INFINITY;
+        for &m in &methods {
+            let t0 = Instant::now();
+            match run(tape.clone(), &r, m, DT) {
+                Ok(o) => {
+                    best = best.min(o.e_rel());
+                    eprintln!(
+                        "{f:>3} {:>6} {n:>4} {:>20} {:>12.3e} {:>12.3e} {:>9.2?}",
+                        2 * f + 1,
+                        method_name(m),
+                        o.e_rel(),
+                        o.e_abs,
+                        t0.elapsed()
+                    );
+                }
+                Err(e) => eprintln!(
+                    "{f:>3} {:>6} {n:>4} {:>20} {:>12} {e}",
+                    2 * f + 1,
+                    method_name(m),
+                    "failed"
+                ),
+            }
+        }
+        eprintln!("    (formulation and tape: {build:.2?})");
+        if best.is_nan() || best > BOUND {
+            failures.push(format!("f = {f}: best e_max = {best:e}"));
+        }
+    }
+    eprintln!("elapsed {:.2?}", started.elapsed());
+    assert!(
+        failures.is_empty(),
+        "relative e_max above {BOUND:e}: {failures:?}"
+    );
+}
+
+const ORDER_METHODS: [Method; 6] = [
+    Method::Bdf(2),
+    Method::Bdf(3),
+    Method::Bdf(4),
+    Method::Bdf(5),
+    Method::RadauIIA(2),
+    Method::RadauIIA(3),
+];
+/// Δt halving; every step divides t_end = 15 s.
+const FLAT_STEPS: [f64; 4] = [0.04, 0.02, 0.01, 0.005];
+const DAMPED_STEPS: [f64; 5] = [0.12, 0.06, 0.03, 0.015, 0.0075];
+
+/// Relative e_max per method (rows, [`ORDER_METHODS`]) and step (`steps`), printed
+/// with the slopes log(e1/e2)/log(Δt1/Δt2) between consecutive steps (in parentheses where
+/// an error is at the rounding floor `floor`).
+fn order_table(
+    title: &str,
+    tape: &TapeDae,
+    traj: &Smoothstep,
+    exact: &dyn Fn(f64) -> f64,
+    steps: &[f64],
+    floor: f64,
+) -> Vec<Vec<f64>> {
+    eprintln!("\n{title}, relative e_max of F at Δt = {steps:?}");
+    let mut table = Vec::new();
+    for &m in &ORDER_METHODS {
+        let e: Vec<f64> = steps
+            .iter()
+            .map(|&dt| match run_against(tape.clone(), traj, exact, m, dt) {
+                Ok(o) => o.e_rel(),
+                Err(err) => {
+                    eprintln!("  {} Δt = {dt}: {err}", method_name(m));
+                    f64::INFINITY
+                }
+            })
+            .collect();
+        let ss: Vec<String> = (1..e.len())
+            .map(|i| {
+                let s = slope(e[i - 1], e[i], steps[i - 1], steps[i]);
+                if e[i - 1] > floor && e[i] > floor {
+                    format!("{s:5.2}")
+                } else {
+                    format!("({s:.2})")
+                }
+            })
+            .collect();
+        let es: Vec<String> = e.iter().map(|x| format!("{x:.2e}")).collect();
+        eprintln!(
+            "  {:>20} (order {}): e_max {}  slopes {}",
+            method_name(m),
+            method_order(m),
+            es.join(" "),
+            ss.join(" ")
+        );
+        table.push(e);
+    }
+    eprintln!("  (slopes in parentheses: an error at the rounding floor {floor:e}, not asserted)");
+    table
+}
+
+/// The undamped chain is flat: in the extended form every unknown is algebraic (x, ẋ and
+/// F are fixed by the hidden constraints and the last equation through z_d … z_d^(2f); the
+/// f = 3 form has 13 unknowns, none differential), so F comes out exact to rounding at every
+/// step size and for every method, and shows no order. Asserted: relative e_max ≤ 1e-12.
+#[test]
+fn extended_flat_chain_f3_is_exact_at_every_step() {
+    let kind = Kind::Extended;
+    let f = 3;
+    let r = Reference::new(f, 2 * f);
+    let tape = chain_tape(f, kind).expect("f = 3");
+    let differential = tape.differential().iter().filter(|d| **d).count();
+    eprintln!(
+        "extended form, undamped f = {f}: {} unknowns, {differential} differential",
+        tape.dimension()
+    );
+    let table = order_table(
+        &format!("{} form, undamped chain f = {f} (flat)", kind.as_str()),
+        &tape,
+        &r.traj,
+        &|t| r.force_at(t),
+        &FLAT_STEPS,
+        1e-11,
+    );
+    for (m, row) in ORDER_METHODS.iter().zip(&table) {
+        for (dt, e) in FLAT_STEPS.iter().zip(row) {
+            assert!(*e <= 1e-12, "{} Δt = {dt}: e_max = {e:e}", method_name(*m));
+        }
+    }
+}
+
+/// Measured orders on the damped f = 3 chain (d = 1 Ns/m: relative degree f + 1 = 4, the
+/// internal dynamics (D + k/d)² of the two zeros at −5, so the extended form keeps two
+/// differential unknowns), against the exact inverse `chain_analytic::damped_force`
+/// (checked in tests/chain_analytic.rs by a forward simulation), z_d as in the table
+/// (s = 2f = 6). Asserted, on the pairs of steps with both errors above rounding (relative
+/// 1e-12; the floor measured is about 3e-14): the full order within 0.5 on the finest such
+/// pair (the asymptotic order; BDF5 approaches 5 from below: 3.4, 4.3, 4.6 from Δt = 0.12
+/// down), and no slope below the order minus 1.75 on any.
+#[test]
+fn extended_damped_chain_orders_f3() {
+    let kind = Kind::Extended;
+    let f = 3;
+    let (m, d, k) = (1.0, 1.0, 5.0);
+    let traj = chain_analytic::reference_trajectory(f, 2 * f);
+    let tape = chain_tape_damped(f, kind, Some("1.0")).expect("damped f = 3");
+    let differential = tape.differential().iter().filter(|x| **x).count();
+    eprintln!(
+        "extended form, damped f = {f}: {} unknowns, {differential} differential",
+        tape.dimension()
+    );
+    let exact = |t: f64| chain_analytic::damped_force(f, m, d, k, &traj, t);
+    let floor = 1e-12;
+    let table = order_table(
+        &format!(
+            "measured orders, {} form, damped chain f = {f}, d = {d}",
+            kind.as_str()
+        ),
+        &tape,
+        &traj,
+        &exact,
+        &DAMPED_STEPS,
+        floor,
+    );
+    let mut bad = Vec::new();
+    for (m, e) in ORDER_METHODS.iter().zip(&table) {
+        if e.iter().any(|x| !x.is_finite()) {
+            bad.push(format!("{}: a run failed", method_name(*m)));
+            continue;
+        }
+        let p = method_order(*m);
+        let valid: Vec<(usize, f64)> = (1..e.len())
+            .filter(|&i| e[i - 1] > floor && e[i] > floor)
+            .map(|i| {
+                (
+                    i,
+                    slope(e[i - 1], e[i], DAMPED_STEPS[i - 1], DAMPED_STEPS[i]),
+                )
+            })
+            .collect();
+        let Some(&(i_last, s_last)) = valid.last() else {
+            bad.push(format!(
+                "{}: no pair of steps above rounding",
+                method_name(*m)
+            ));
+            continue;
+        };
+        if s_last < p - 0.5 {
+            bad.push(format!(
+                "{}: slope {s_last:.2} between Δt = {} and {} (finest above rounding)",
+                method_name(*m),
+                DAMPED_STEPS[i_last - 1],
+                DAMPED_STEPS[i_last]
+            ));
+        }
+        for &(i, s) in &valid {
+            if s < p - 1.75 {
+                bad.push(format!(
+                    "{}: slope {s:.2} between Δt = {} and {}",
+                    method_name(*m),
+                    DAMPED_STEPS[i - 1],
+                    DAMPED_STEPS[i]
+                ));
+            }
+        }
+    }
+    assert!(bad.is_empty(), "below the method's order: {bad:?}");
+}
