@@ -161,18 +161,38 @@ pub fn run(args: &Args) -> Result<(), String> {
     known(&trajectories, &form.reference_orders, t0, &mut k);
     let mut w = vec![0.0; n];
     let mut csv = table.header(args.condition);
-    let init = consistent_initial_values(
-        &mut dae,
-        t0,
-        &k,
-        &mut w,
-        &mut Buffers {
-            real: &mut real,
-            pivots: &mut pivots,
-        },
-        options,
-    );
-    if let Err(e) = init {
+    // Newton from w = 0 first; where the Jacobian is singular there (a crane's rope of
+    // length 0), from all ones and then from a fixed pseudo-random point. The first error
+    // is the one reported.
+    let mut init = Err(servo_runtime::SolveError::BadArgument("no guess tried"));
+    let mut first_error = None;
+    for guess in 0..3 {
+        for (i, x) in w.iter_mut().enumerate() {
+            *x = match guess {
+                0 => 0.0,
+                1 => 1.0,
+                _ => 0.5 + ((i as u64).wrapping_mul(2_654_435_761) % 1000) as f64 / 1000.0,
+            };
+        }
+        init = consistent_initial_values(
+            &mut dae,
+            t0,
+            &k,
+            &mut w,
+            &mut Buffers {
+                real: &mut real,
+                pivots: &mut pivots,
+            },
+            options,
+        );
+        match &init {
+            Ok(_) => break,
+            Err(e) => {
+                first_error.get_or_insert(*e);
+            }
+        }
+    }
+    if let (Err(_), Some(e)) = (&init, first_error) {
         finish(args, &csv)?;
         return Err(format!(
             "error: consistent initial values (static equilibrium at z_d(t0)) failed: {e}"

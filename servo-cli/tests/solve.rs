@@ -356,3 +356,37 @@ fn plots_are_svg() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The crane's static equilibrium cannot be found by Newton from w = 0 (rope length 0, a
+/// singular Jacobian): `solve` retries from other guesses. The rest state it finds has the
+/// load hanging on a rope of length 1 under the trolley, as statics demands, and the
+/// rope force is the load's weight.
+#[test]
+fn equilibrium_found_from_another_guess_where_zero_is_singular() {
+    let (ok, out, err) = servo(&[
+        "solve",
+        "models/crane.servo",
+        "--traj",
+        "zx=smoothstep(0,1,0,5,6)",
+        "--traj",
+        "zy=smoothstep(-1,-1,0,5,6)",
+        "--dt",
+        "0.01",
+        "--formulation",
+        "substituted",
+        "--method",
+        "bdf3",
+        "--no-verify",
+    ]);
+    assert!(ok, "{err}");
+    let (header, data) = rows(&out);
+    let col = |name: &str| header.iter().position(|h| h == name).expect(name);
+    let first = &data[0];
+    assert!(first[col("xc")].abs() < 1e-9, "{first:?}");
+    assert!((first[col("l")].abs() - 1.0).abs() < 1e-9, "{first:?}");
+    // The load's row of M v̇ − q − C_gᵀλ = 0 at rest: mL g − λ · 2 yL = 0 with yL = −1 and
+    // mL g = 2 · 9.81, so λ = −9.81.
+    let lambda = first[col("lambda1")];
+    assert!((lambda + 9.81).abs() < 1e-9, "λ = {lambda}");
+    assert_eq!(data.len(), 501);
+}

@@ -17,6 +17,13 @@
 //! is block triangular with the blocks diag(I, M, I), ∂H/∂x_c and ∂L/∂μ, all
 //! non-singular: the DAE has index 1 whatever the original index (2f + 1 for the chain of
 //! f masses), and BDF and Radau IIA reach their full order on it.
+//!
+//! The choice of x_c and the reduction's combinations hold at generic points. Where ∂L/∂μ
+//! or ∂H/∂x_c loses rank on the way the form is singular there: the crane's reduction
+//! divides the rope force into the load's horizontal acceleration, λ (x_L − x_c) = z̈_x, so
+//! its extended form is singular with the rope vertical, its static rest (the
+//! substituted form solves that case). Switching dummies during a run (dynamic dummy
+//! pivoting) is not implemented.
 
 use std::collections::HashMap;
 
