@@ -130,6 +130,31 @@ pub fn simulate_table(
         return Err(format!("error: {shown} needs at least two rows"));
     }
     let times: Vec<f64> = csv.rows.iter().map(|r| r[tcol]).collect();
+    // Checked before anything is simulated, so a bad table writes nothing.
+    for (i, r) in csv.rows.iter().enumerate() {
+        let line = i + 2;
+        if !r[tcol].is_finite() {
+            return Err(format!(
+                "error: {shown}:{line}: t = {} is not finite",
+                r[tcol]
+            ));
+        }
+        if i > 0 && r[tcol] <= times[i - 1] {
+            return Err(format!(
+                "error: {shown}:{line}: t = {} does not increase (the row before has t = {})",
+                r[tcol],
+                times[i - 1]
+            ));
+        }
+        for (c, u) in icols.iter().zip(model.names(&model.inputs)) {
+            if !r[*c].is_finite() {
+                return Err(format!(
+                    "error: {shown}:{line}: input `{u}` = {} is not finite",
+                    r[*c]
+                ));
+            }
+        }
+    }
     let inputs: Vec<Vec<f64>> = csv
         .rows
         .iter()

@@ -49,8 +49,11 @@ pub fn write_atomically(path: &std::path::Path, text: &str) -> Result<(), String
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    std::fs::write(&tmp, text)
-        .map_err(|e| format!("error: cannot write {}: {e}", path.display()))?;
+    // A failed write (disk full) leaves no half-written temporary behind.
+    std::fs::write(&tmp, text).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        format!("error: cannot write {}: {e}", path.display())
+    })?;
     std::fs::rename(&tmp, path).map_err(|e| {
         let _ = std::fs::remove_file(&tmp);
         format!("error: cannot write {}: {e}", path.display())

@@ -56,9 +56,18 @@ impl Csv {
             if line.trim().is_empty() {
                 continue;
             }
-            let row: Result<Vec<f64>, _> =
-                line.split(',').map(|x| x.trim().parse::<f64>()).collect();
-            let row = row.map_err(|_| format!("error: {shown}:{}: not a row of numbers", i + 2))?;
+            let mut row = Vec::new();
+            for (c, x) in line.split(',').enumerate() {
+                let v = x.trim().parse::<f64>().map_err(|_| {
+                    let column = header.get(c).map_or("beyond the header", String::as_str);
+                    format!(
+                        "error: {shown}:{}: `{}` (column {column}) is not a number",
+                        i + 2,
+                        x.trim()
+                    )
+                })?;
+                row.push(v);
+            }
             if row.len() != header.len() {
                 return Err(format!(
                     "error: {shown}:{}: {} fields for {} columns",

@@ -1,0 +1,251 @@
+//! Issue 9, the CLI: bad files, bad `--param`, missing or extra trajectories, bad steps,
+//! unwritable outputs. Each gives a clear message and a non-zero exit, and nothing on disk
+//! is lost or left half-written: an output file that existed before a failed run is
+//! unchanged, none is created by a run that fails before its results exist, and no
+//! temporary file stays behind. A solve that fails midway keeps its rows (DESIGN.md) in a
+//! CSV that is still well formed.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn servo(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_servo"))
+        .args(args)
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+        .output()
+        .expect("run servo");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// A scratch directory of its own per test.
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("servo-reliability-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn entries(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+const CAR: &str = "models/mass_on_car.servo";
+const TRAJ: &str = "z=smoothstep(0.5,2.5,0,10,4)";
+
+/// Every failure before the results exist: the message, a non-zero exit, the old outputs
+/// byte for byte, no new file.
+#[test]
+fn bad_input_fails_clearly_and_leaves_the_outputs_alone() {
+    let dir = scratch("bad-input");
+    let out = dir.join("run.csv");
+    let plot = dir.join("run.svg");
+    std::fs::write(&out, "previous results\n").unwrap();
+    let binary = dir.join("binary.servo");
+    std::fs::write(&binary, [0xff, 0xfe, 0x00, 0x9f]).unwrap();
+    let broken = dir.join("broken.servo");
+    std::fs::write(&broken, "model M { coordinates { x } inputs { F }\n").unwrap();
+    let (o, p) = (out.to_str().unwrap(), plot.to_str().unwrap());
+    let (bin, brk) = (binary.to_str().unwrap(), broken.to_str().unwrap());
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["nofile.servo", "--traj", TRAJ],
+            "cannot read nofile.servo",
+        ),
+        (vec!["models", "--traj", TRAJ], "cannot read models"),
+        (vec![bin, "--traj", TRAJ], "valid UTF-8"),
+        (
+            vec![brk, "--traj", TRAJ],
+            "broken.servo:1:9: error: cannot tokenize",
+        ),
+        (
+            vec![CAR, "--traj", TRAJ, "--param", "q=1"],
+            "has no parameter `q`",
+        ),
+        (
+            vec![CAR, "--traj", TRAJ, "--param", "k=abc"],
+            "`abc` is not a constant",
+        ),
+        (
+            vec![CAR, "--traj", TRAJ, "--param", "k"],
+            "expected NAME=VALUE",
+        ),
+        (
+            vec![CAR, "--traj", TRAJ, "--param", "k=1/0"],
+            "division by zero",
+        ),
+        (vec![CAR], "no trajectory for the output `z`"),
+        (
+            vec![CAR, "--traj", TRAJ, "--traj", "w=smoothstep(0,1,0,1,2)"],
+            "has no output `w`",
+        ),
+        (
+            vec![CAR, "--traj", TRAJ, "--traj", TRAJ],
+            "two trajectories for the output `z`",
+        ),
+        (vec![CAR, "--traj", "z=smoothstep(0,1,2,1,4)"], "tf > t0"),
+        (vec![CAR, "--traj", "z=ramp(0,1)"], "smoothstep"),
+        (
+            vec![CAR, "--traj", TRAJ, "--formulation", "sideways"],
+            "unknown formulation",
+        ),
+        (
+            vec![CAR, "--traj", TRAJ, "--method", "rk4"],
+            "unknown method",
+        ),
+        (vec![CAR, "--traj", TRAJ, "--dt=0"], "must be positive"),
+        (vec![CAR, "--traj", TRAJ, "--dt=-0.01"], "must be positive"),
+        (vec![CAR, "--traj", TRAJ, "--dt=nan"], "must be positive"),
+        (
+            vec![CAR, "--traj", TRAJ, "--t-end=-1"],
+            "not after the start time",
+        ),
+    ];
+    for (args, expected) in cases {
+        let mut full = vec!["solve"];
+        full.extend(&args);
+        if !full.iter().any(|a| a.starts_with("--dt")) {
+            full.extend(["--dt", "0.01"]);
+        }
+        full.extend(["--out", o, "--plot", p]);
+        let (ok, stdout, err) = servo(&full);
+        assert!(!ok, "{full:?} should fail");
+        assert!(
+            err.contains(expected),
+            "{full:?}: expected `{expected}` in:\n{err}"
+        );
+        assert!(err.contains("error"), "{full:?}: {err}");
+        assert!(stdout.is_empty(), "{full:?}: wrote to stdout: {stdout}");
+        assert_eq!(
+            std::fs::read_to_string(&out).unwrap(),
+            "previous results\n",
+            "{full:?}"
+        );
+        assert!(!plot.exists(), "{full:?} created the plot");
+        assert_eq!(
+            entries(&dir),
+            ["binary.servo", "broken.servo", "run.csv"],
+            "{full:?} left files behind"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Outputs that cannot be written: the path in the message, a non-zero exit, and no
+/// temporary file left in a directory that exists.
+#[test]
+fn unwritable_outputs_are_reported_by_path() {
+    let dir = scratch("unwritable");
+    let missing = dir.join("no/such/dir/run.csv");
+    let (ok, _, err) = servo(&[
+        "solve",
+        CAR,
+        "--traj",
+        TRAJ,
+        "--dt",
+        "0.01",
+        "--out",
+        missing.to_str().unwrap(),
+    ]);
+    assert!(!ok);
+    assert!(
+        err.contains("cannot write") && err.contains("no/such/dir/run.csv"),
+        "{err}"
+    );
+    // A directory where the file should go: the temporary is written, the rename fails,
+    // and the temporary is removed again.
+    let target = dir.join("taken");
+    std::fs::create_dir_all(target.join("inside")).unwrap();
+    let (ok, _, err) = servo(&[
+        "solve",
+        CAR,
+        "--traj",
+        TRAJ,
+        "--dt",
+        "0.01",
+        "--out",
+        target.to_str().unwrap(),
+    ]);
+    assert!(!ok);
+    assert!(err.contains("cannot write"), "{err}");
+    assert_eq!(entries(&dir), ["taken"], "a temporary was left behind");
+    // The CSV is complete when only the plot cannot be written.
+    let csv = dir.join("run.csv");
+    let (ok, _, err) = servo(&[
+        "solve",
+        CAR,
+        "--traj",
+        TRAJ,
+        "--dt",
+        "0.01",
+        "--out",
+        csv.to_str().unwrap(),
+        "--plot",
+        missing.with_extension("svg").to_str().unwrap(),
+    ]);
+    assert!(!ok);
+    assert!(
+        err.contains("cannot write") && err.contains("run.svg"),
+        "{err}"
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(text.lines().count(), 1002, "header and t = 0 … 10");
+    for cmd in [
+        vec!["analyze", "nofile.servo"],
+        vec!["codegen", "nofile.servo"],
+        vec!["simulate", CAR, "--inputs", "no/such.csv"],
+        vec!["paper", "--out", "/proc/no-such-dir-for-servo"],
+    ] {
+        let (ok, _, err) = servo(&cmd);
+        assert!(!ok, "{cmd:?} should fail");
+        assert!(err.starts_with("error"), "{cmd:?}: {err}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `simulate` on CSVs it cannot use: a clear message, no output.
+#[test]
+fn simulate_rejects_bad_input_tables() {
+    let dir = scratch("simulate");
+    let out = dir.join("sim.csv");
+    let cases = [
+        ("a,b\n1,2\n", "no `t` column"),
+        ("t,x1\n0,0\n0.1,0\n", "F"),
+        ("t,F\n0,0\n0,1\n", "in.csv:3: t = 0 does not increase"),
+        ("t,F\n0,0\n-0.1,1\n", "does not increase"),
+        (
+            "t,F\n0,0\n0.1,nan\n",
+            "in.csv:3: input `F` = NaN is not finite",
+        ),
+        ("t,F\n0,0\ninf,1\n", "t = inf is not finite"),
+        ("t,F\n0,0\n0.1,abc\n", "abc"),
+        ("", "t"),
+    ];
+    for (text, expected) in cases {
+        let input = dir.join("in.csv");
+        std::fs::write(&input, text).unwrap();
+        let (ok, _, err) = servo(&[
+            "simulate",
+            CAR,
+            "--inputs",
+            input.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(!ok, "{text:?} should fail");
+        assert!(
+            err.contains(expected),
+            "{text:?}: expected `{expected}` in {err}"
+        );
+        assert!(!out.exists(), "{text:?}: wrote {}", out.display());
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
