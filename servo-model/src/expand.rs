@@ -150,7 +150,14 @@ fn expand_file(args: &FileArgs) -> TokenStream {
     let full = std::path::Path::new(&root).join(path);
     let src = match std::fs::read_to_string(&full) {
         Ok(s) => s,
-        Err(e) => return error_at(span, &format!("cannot read {}: {e}", full.display())),
+        Err(e) => {
+            let mut out = error_at(span, &format!("cannot read {}: {e}", full.display()));
+            if let Some(name) = &args.name {
+                let name = quote::format_ident!("{}", name);
+                out.extend(crate::stub::for_tokens(&quote! { model #name }));
+            }
+            return out;
+        }
     };
     let shown = full.display().to_string();
     let models = match crate::compile_source(&src, &args.consts) {
@@ -182,7 +189,9 @@ fn expand_file(args: &FileArgs) -> TokenStream {
                     .join("\n"),
                 Ok(_) => "the model file has errors".to_owned(),
             };
-            return error_at(span, &message);
+            let mut out = error_at(span, &message);
+            out.extend(file_stubs(&src, args.name.as_deref()));
+            return out;
         }
     };
     let mut out = quote! {
@@ -192,26 +201,57 @@ fn expand_file(args: &FileArgs) -> TokenStream {
     for m in &models {
         match crate::emit_model(m, &src) {
             Ok(items) => out.extend(items),
-            Err(e) => out.extend(error_at(span, &e.to_string())),
+            Err(e) => {
+                out.extend(error_at(span, &e.to_string()));
+                let params: Vec<&str> = m.parameters.iter().map(|p| p.name.as_str()).collect();
+                out.extend(crate::stub::named(&m.name, &params));
+            }
         }
     }
     out
 }
 
+/// The stand-ins for the models of a file that did not compile, renamed to `name` if given.
+fn file_stubs(src: &str, name: Option<&str>) -> TokenStream {
+    match crate::parse_source(src) {
+        Ok(asts) => asts.iter().map(|a| crate::stub::for_ast(a, name)).collect(),
+        Err(_) => match (name, src.parse::<TokenStream>()) {
+            (Some(n), _) => {
+                let n = quote::format_ident!("{}", n);
+                crate::stub::for_tokens(&quote::quote! { model #n })
+            }
+            (None, Ok(tokens)) => crate::stub::for_tokens(&tokens),
+            (None, Err(_)) => TokenStream::new(),
+        },
+    }
+}
+
+/// On an error the model's names are still defined ([`crate::stub`]), so the error is the
+/// only one the user's crate shows.
 fn expand_inline(input: TokenStream) -> TokenStream {
     let source = input.to_string();
-    let asts = match crate::parse_models(input) {
+    let asts = match crate::parse_models(input.clone()) {
         Ok(a) => a,
-        Err(d) => return errors(&d),
+        Err(d) => {
+            let mut out = errors(&d);
+            out.extend(crate::stub::for_tokens(&input));
+            return out;
+        }
     };
     let mut out = TokenStream::new();
     for ast in &asts {
         match crate::lower(ast, &HashMap::new()) {
             Ok(m) => match crate::emit_model(&m, &source) {
                 Ok(items) => out.extend(items),
-                Err(e) => out.extend(error_at(ast.name.span(), &e.to_string())),
+                Err(e) => {
+                    out.extend(error_at(ast.name.span(), &e.to_string()));
+                    out.extend(crate::stub::for_ast(ast, None));
+                }
             },
-            Err(d) => out.extend(errors(&d)),
+            Err(d) => {
+                out.extend(errors(&d));
+                out.extend(crate::stub::for_ast(ast, None));
+            }
         }
     }
     out

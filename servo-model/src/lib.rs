@@ -21,6 +21,7 @@ pub mod model;
 pub mod parser;
 pub mod report;
 pub mod sparse;
+pub mod stub;
 pub mod tape;
 
 pub use analysis::{
