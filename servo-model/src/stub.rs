@@ -32,10 +32,10 @@ pub fn for_tokens(input: &TokenStream) -> TokenStream {
     let toks: Vec<TokenTree> = input.clone().into_iter().collect();
     let mut out = TokenStream::new();
     for w in toks.windows(2) {
-        if let (TokenTree::Ident(k), TokenTree::Ident(name)) = (&w[0], &w[1]) {
-            if k == "model" {
-                out.extend(items(name, &[]));
-            }
+        if let (TokenTree::Ident(k), TokenTree::Ident(name)) = (&w[0], &w[1])
+            && k == "model"
+        {
+            out.extend(items(name, &[]));
         }
     }
     out
