@@ -285,6 +285,19 @@ mod tests {
         Matrix::new(n, n, data).unwrap()
     }
 
+    /// The evaluation-interpolation determinant equals the general elimination's.
+    fn agrees_with_elimination(cas: &mut Cas, a: &Matrix, s: Symbol) {
+        let fast = cas.det_univariate(a, s).unwrap().unwrap();
+        let slow = cas.det(a).unwrap();
+        let diff = cas.sub(fast, slow);
+        assert!(
+            cas.is_zero(diff),
+            "{} vs {}",
+            cas.print(fast),
+            cas.print(slow)
+        );
+    }
+
     #[test]
     fn agrees_with_fraction_free_elimination() {
         let mut cas = Cas::new();
@@ -312,15 +325,7 @@ mod tests {
                 "0",
             ],
         );
-        let fast = cas.det_univariate(&a, s).unwrap().unwrap();
-        let slow = cas.det(&a).unwrap();
-        let diff = cas.sub(fast, slow);
-        assert!(
-            cas.is_zero(diff),
-            "{} vs {}",
-            cas.print(fast),
-            cas.print(slow)
-        );
+        agrees_with_elimination(&mut cas, &a, s);
     }
 
     #[test]
@@ -343,15 +348,7 @@ mod tests {
                 "s^2 + 16180339887498",
             ],
         );
-        let fast = cas.det_univariate(&a, s).unwrap().unwrap();
-        let slow = cas.det(&a).unwrap();
-        let diff = cas.sub(fast, slow);
-        assert!(
-            cas.is_zero(diff),
-            "{} vs {}",
-            cas.print(fast),
-            cas.print(slow)
-        );
+        agrees_with_elimination(&mut cas, &a, s);
     }
 
     #[test]
