@@ -13,11 +13,14 @@ use num_bigint::BigInt;
 use num_integer::Integer;
 use num_traits::{One, Signed, Zero};
 
+use crate::error::CasError;
 use crate::expr::{ExprId, Func, Node, Symbol};
 use crate::number::{self, Rational};
 
 /// The expression arena. Nodes are immutable once interned and children always precede their
 /// parents, so the arena itself is a valid evaluation order.
+///
+/// Every arena carries a work budget ([`Cas::over_budget`], [`crate::DEFAULT_WORK_LIMIT`]).
 #[derive(Debug, Clone)]
 pub struct Cas {
     nodes: Vec<Node>,
@@ -29,6 +32,11 @@ pub struct Cas {
     pub(crate) simplify_memo: HashMap<ExprId, ExprId>,
     /// `primitive_sum` runs on every product holding a sum; its answer never changes.
     primitive_memo: HashMap<ExprId, (Rational, ExprId)>,
+    /// Work done since the last [`Cas::reset_work`]: one unit per operand of a sum or
+    /// product built and per rewrite attempted (the work budget, see [`Cas::over_budget`]).
+    work: u64,
+    /// The budget; past it the expensive loops stop early and [`Cas::check_budget`] fails.
+    work_limit: u64,
 }
 
 impl Default for Cas {
@@ -49,11 +57,61 @@ impl Cas {
             expand_memo: HashMap::new(),
             simplify_memo: HashMap::new(),
             primitive_memo: HashMap::new(),
+            work: 0,
+            work_limit: crate::DEFAULT_WORK_LIMIT,
         };
         cas.intern(Node::Num(Rational::zero()));
         cas.intern(Node::Num(Rational::one()));
         cas.intern(Node::Num(-Rational::one()));
         cas
+    }
+
+    /// Work done since the last [`Cas::reset_work`] (see [`crate::DEFAULT_WORK_LIMIT`]).
+    pub fn work(&self) -> u64 {
+        self.work
+    }
+
+    /// The work budget (default [`crate::DEFAULT_WORK_LIMIT`]).
+    pub fn work_limit(&self) -> u64 {
+        self.work_limit
+    }
+
+    /// Set the work budget (also counted from the current work).
+    pub fn set_work_limit(&mut self, limit: u64) {
+        self.work_limit = limit;
+    }
+
+    /// Start a new budget: the work counter back to 0.
+    pub fn reset_work(&mut self) {
+        self.work = 0;
+    }
+
+    /// Count `units` of work.
+    #[inline]
+    pub(crate) fn charge(&mut self, units: usize) {
+        self.work = self.work.saturating_add(units as u64);
+    }
+
+    /// Whether the budget is spent. Past it, expansion fails with [`CasError::TooLarge`],
+    /// and simplification, zero tests and elimination stop early with results that must
+    /// not be used: every caller of an expensive derivation checks [`Cas::check_budget`]
+    /// before using what it derived.
+    #[inline]
+    pub fn over_budget(&self) -> bool {
+        self.work > self.work_limit
+    }
+
+    /// `Err(CasError::TooLarge)` once the budget is spent.
+    pub fn check_budget(&self) -> Result<(), CasError> {
+        if self.over_budget() {
+            Err(CasError::TooLarge {
+                work: self.work,
+                limit: self.work_limit,
+                nodes: self.nodes.len(),
+            })
+        } else {
+            Ok(())
+        }
     }
 
     /// The number of interned nodes.
@@ -74,6 +132,11 @@ impl Cas {
     fn intern(&mut self, node: Node) -> ExprId {
         if let Some(&id) = self.index.get(&node) {
             return id;
+        }
+        // Arithmetic on a rational costs about the square of its length in words: a new
+        // large constant is charged so (the swell of exact elimination is in the numbers).
+        if let Node::Num(r) = &node {
+            self.charge(num_cost(r));
         }
         let id = ExprId(u32::try_from(self.nodes.len()).expect("arena exceeds u32::MAX nodes"));
         self.nodes.push(node.clone());
@@ -304,19 +367,26 @@ impl Cas {
 
     /// The sum of the terms, in canonical form.
     pub fn add(&mut self, terms: &[ExprId]) -> ExprId {
+        self.charge(terms.len() + 1);
         let mut constant = Rational::zero();
         // rest -> index into `collected`; insertion order is deterministic, and the final
         // order is the canonical sort anyway.
         let mut slot: HashMap<ExprId, usize> = HashMap::new();
         let mut collected: Vec<(ExprId, Rational)> = Vec::new();
         let mut stack: Vec<ExprId> = terms.iter().rev().copied().collect();
+        // Rational arithmetic, charged to the work budget after the loop.
+        let mut cost = 0usize;
         while let Some(t) = stack.pop() {
             match self.node(t) {
                 Node::Undefined => return t,
-                Node::Num(r) => constant += r,
+                Node::Num(r) => {
+                    cost = cost.saturating_add(num_cost(r));
+                    constant += r
+                }
                 Node::Add(xs) => stack.extend(xs.iter().rev().copied()),
                 _ => {
                     let (c, rest) = self.split_coefficient(t);
+                    cost = cost.saturating_add(num_cost(&c));
                     match slot.get(&rest) {
                         Some(&i) => collected[i].1 += c,
                         None => {
@@ -327,6 +397,7 @@ impl Cas {
                 }
             }
         }
+        self.charge(cost);
         let mut out: Vec<ExprId> = Vec::with_capacity(collected.len() + 1);
         if !constant.is_zero() {
             out.push(self.number(constant));
@@ -391,11 +462,13 @@ impl Cas {
     /// into a sum factor (`2*(x + y) = 2*x + 2*y`, `-(x + 1)/y = (-x - 1)/y`), so that
     /// `a - (a + b)` folds to `-b` and products have one form whatever their build order.
     pub fn mul(&mut self, factors: &[ExprId]) -> ExprId {
+        self.charge(factors.len() + 1);
         let mut coeff = Rational::one();
         let mut slot: HashMap<ExprId, usize> = HashMap::new();
         let mut bases: Vec<(ExprId, Vec<ExprId>)> = Vec::new();
         let mut stack: Vec<ExprId> = factors.iter().rev().copied().collect();
         let mut zero = false;
+        let mut cost = 0usize;
         while let Some(f) = stack.pop() {
             match self.node(f) {
                 Node::Undefined => return f,
@@ -403,6 +476,7 @@ impl Cas {
                     if r.is_zero() {
                         zero = true;
                     }
+                    cost = cost.saturating_add(num_cost(r).saturating_add(num_cost(&coeff)));
                     coeff *= r;
                 }
                 Node::Mul(xs) => stack.extend(xs.iter().rev().copied()),
@@ -421,6 +495,8 @@ impl Cas {
                 }
             }
         }
+        self.charge(cost);
+        cost = 0;
         if zero {
             return self.zero();
         }
@@ -435,6 +511,7 @@ impl Cas {
                     if r.is_zero() {
                         return self.zero();
                     }
+                    cost = cost.saturating_add(num_cost(r).saturating_add(num_cost(&coeff)));
                     coeff *= r;
                 }
                 Node::Mul(_) => {
@@ -451,6 +528,7 @@ impl Cas {
                 }
             }
         }
+        self.charge(cost);
         if refold {
             let c = self.number(coeff);
             out.push(c);
@@ -478,6 +556,9 @@ impl Cas {
                 if matches!(self.node(*f), Node::Add(_)) {
                     let (g, p) = self.primitive_sum(*f);
                     if p != *f {
+                        self.work = self
+                            .work
+                            .saturating_add((num_cost(&g) + num_cost(&coeff)) as u64);
                         coeff *= g;
                         *f = p;
                         changed = true;
@@ -777,4 +858,12 @@ impl Cas {
             .filter(|r| number::is_integer(r))
             .map(|r| r.to_integer())
     }
+}
+
+/// The work of one rational operation: its length in bits times its length in words (the
+/// binary gcd of the normalization), over 16; 1 for a small constant.
+fn num_cost(r: &Rational) -> usize {
+    let bits = r.numer().bits() + r.denom().bits();
+    let words = bits / 64 + 1;
+    usize::try_from(1 + bits.saturating_mul(words) / 16).unwrap_or(usize::MAX)
 }

@@ -17,6 +17,17 @@ pub enum CasError {
     Shape { expected: String, found: String },
     /// The expression contains an undefined value (division by zero, `ln(0)`, …).
     Undefined,
+    /// A derivation exceeded the work budget of the arena (expression swell: e.g. the
+    /// symbolic elimination of a large trigonometric matrix); see
+    /// [`crate::DEFAULT_WORK_LIMIT`] and `Cas::set_work_limit`.
+    TooLarge {
+        /// Work done when it was stopped.
+        work: u64,
+        /// The budget.
+        limit: u64,
+        /// Nodes in the arena.
+        nodes: usize,
+    },
 }
 
 impl fmt::Display for CasError {
@@ -36,6 +47,10 @@ impl fmt::Display for CasError {
             CasError::Shape { expected, found } => {
                 write!(f, "matrix shape: expected {expected}, found {found}")
             }
+            CasError::TooLarge { work, limit, nodes } => write!(
+                f,
+                "the symbolic derivation is too large: {work} units of work (budget {limit}), {nodes} expression nodes; the model's expressions swell beyond what the compiler derives"
+            ),
             CasError::Undefined => write!(
                 f,
                 "expression is undefined (division by zero or a function outside its domain)"

@@ -180,7 +180,8 @@ impl Cas {
         let mut sign = 1;
         let mut pivots = Vec::new();
         for c in 0..pivot_cols.min(m.cols) {
-            if r == m.rows {
+            if r == m.rows || self.over_budget() {
+                // Out of budget: the caller's `check_budget` reports it.
                 break;
             }
             let Some(p_row) = self.choose_pivot(&m, r, c) else {

@@ -24,6 +24,7 @@ impl Cas {
         }
         let mut map: HashMap<ExprId, ExprId> = HashMap::new();
         for n in self.topological_order(&[e]) {
+            self.check_budget()?;
             if let Some(&x) = self.expand_memo.get(&n) {
                 map.insert(n, x);
                 continue;
@@ -57,12 +58,14 @@ impl Cas {
                 Node::Add(ts) => ts.to_vec(),
                 _ => vec![f],
             };
+            self.check_budget()?;
             let n = acc.len().saturating_mul(terms.len());
             if n > limit {
                 return Err(CasError::ExpressionSwell { terms: n, limit });
             }
             let mut next = Vec::with_capacity(n);
             for a in &acc {
+                self.check_budget()?;
                 for t in &terms {
                     next.push(self.mul2(*a, *t));
                 }
@@ -88,6 +91,10 @@ impl Cas {
         }
         let mut map: HashMap<ExprId, ExprId> = HashMap::new();
         for n in self.topological_order(&[e]) {
+            if self.over_budget() {
+                // Out of budget: the caller's `check_budget` reports it; nothing is memoised.
+                return e;
+            }
             if let Some(&x) = self.simplify_memo.get(&n) {
                 map.insert(n, x);
                 continue;
@@ -108,10 +115,14 @@ impl Cas {
     fn pythagoras(&mut self, sum: ExprId) -> ExprId {
         let mut current = sum;
         'outer: loop {
+            if self.over_budget() {
+                return current;
+            }
             let terms: Vec<ExprId> = match self.node(current) {
                 Node::Add(ts) => ts.to_vec(),
                 _ => return current,
             };
+            self.charge(terms.len());
             let present: HashSet<ExprId> = terms.iter().copied().collect();
             for &t in &terms {
                 for (f, arg) in self.squared_trig_factors(t) {

@@ -89,6 +89,10 @@ impl Cas {
         if self.as_number(e).is_some() {
             return ZeroTest::NonZero;
         }
+        if self.over_budget() {
+            // The caller's `check_budget` reports it.
+            return ZeroTest::Undecided;
+        }
         let s = match self.expand(e) {
             Ok(x) => self.simplify(x),
             Err(_) => self.simplify(e),

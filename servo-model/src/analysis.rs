@@ -399,6 +399,10 @@ impl Flow {
     }
 
     fn ddt(&mut self, cas: &mut Cas, e: ExprId) -> ExprId {
+        if cas.over_budget() {
+            // The caller's `check_budget` reports it; the result is not used.
+            return e;
+        }
         let free = cas.free_symbols(e);
         let mut terms = Vec::new();
         for (x, dx) in &self.derivatives {
@@ -538,6 +542,8 @@ fn vector_relative_degree(model: &mut Model) -> Result<Option<Vec<usize>>, Analy
         let mut e = model.outputs[i].expr;
         let mut found = None;
         for k in 1..=dim.max(1) {
+            // Each time derivative of a nonlinear output can multiply its size.
+            model.cas.check_budget()?;
             e = flow.ddt(&mut model.cas, e);
             let row: Vec<ExprId> = inputs.iter().map(|u| model.cas.diff(e, *u)).collect();
             if row.iter().any(|d| !model.cas.is_zero(*d)) {
@@ -568,7 +574,10 @@ pub fn relative_degree(
 ) -> Result<Option<Vec<usize>>, AnalysisError> {
     let values = model.parameter_values(overrides);
     let mut m = model.at_values(&values);
-    vector_relative_degree(&mut m)
+    m.cas.reset_work();
+    let r = vector_relative_degree(&mut m);
+    m.cas.check_budget()?;
+    r
 }
 
 // ---- index reduction ----------------------------------------------------------------------
@@ -655,6 +664,8 @@ pub(crate) fn reduction(model: &mut Model) -> Result<Reduction, AnalysisError> {
     }
     let dim = 2 * model.coordinates.len() + model.states.len();
     for step in 0..=dim + rows.len() {
+        // Each differentiation can multiply the size of the rows (expression swell).
+        model.cas.check_budget()?;
         let j = jacobian(&mut model.cas, &rows, &mu);
         // Full rank at one point is full generic rank (the last step's entries can be large
         // for the symbolic elimination); anything less is settled exactly.
@@ -1058,6 +1069,25 @@ pub fn add_symbolic_transfer_function(analysis: &mut Analysis, model: &Model) {
     }
 }
 
+/// The eigenvalues of `m` as (re, im), by a Schur decomposition with an iteration limit:
+/// NaN where it does not converge or `m` is not finite. (`complex_eigenvalues` iterates
+/// without a limit and never returned on a zero-dynamics matrix found by the random-model
+/// generator, tests/random_model_regressions.rs.)
+fn eigenvalues(m: DMatrix<f64>) -> Vec<[f64; 2]> {
+    let n = m.nrows();
+    if m.iter().any(|x| !x.is_finite()) {
+        return vec![[f64::NAN, f64::NAN]; n];
+    }
+    match nalgebra::linalg::Schur::try_new(m, f64::EPSILON, 100 * n.max(1) + 1000) {
+        Some(schur) => schur
+            .complex_eigenvalues()
+            .iter()
+            .map(|z| [z.re, z.im])
+            .collect(),
+        None => vec![[f64::NAN, f64::NAN]; n],
+    }
+}
+
 /// Roots of `Σ c_k s^k` by the eigenvalues of the companion matrix, sorted.
 fn polynomial_roots(coeffs: &[f64]) -> Vec<[f64; 2]> {
     let mut c = coeffs.to_vec();
@@ -1079,11 +1109,7 @@ fn polynomial_roots(coeffs: &[f64]) -> Vec<[f64; 2]> {
     for i in 0..deg {
         comp[(i, deg - 1)] = -c[i] / lead;
     }
-    let mut roots: Vec<[f64; 2]> = comp
-        .complex_eigenvalues()
-        .iter()
-        .map(|z| [z.re, z.im])
-        .collect();
+    let mut roots = eigenvalues(comp);
     roots.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
     roots
 }
@@ -1263,11 +1289,7 @@ fn zero_dynamics_relative_degree_two(
             z[(r + i, r + j)] = -dz[(i, j)];
         }
     }
-    let mut roots: Vec<[f64; 2]> = z
-        .complex_eigenvalues()
-        .iter()
-        .map(|w| [w.re, w.im])
-        .collect();
+    let mut roots = eigenvalues(z);
     roots.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
     Some(roots)
 }
@@ -1276,12 +1298,28 @@ fn zero_dynamics_relative_degree_two(
 
 /// Analyse `model` at its default parameter values, with `overrides` (parameter symbol →
 /// constant) replacing some.
+///
+/// The derivation runs on the CAS work budget ([`servo_cas::DEFAULT_WORK_LIMIT`]): a model
+/// whose expressions swell past it gets `AnalysisError::Cas(CasError::TooLarge)` instead of
+/// an unbounded derivation.
 pub fn analyze(
     model: &Model,
     overrides: &HashMap<Symbol, ExprId>,
 ) -> Result<Analysis, AnalysisError> {
     let values = model.parameter_values(overrides);
     let mut m = model.at_values(&values);
+    m.cas.reset_work();
+    let result = analyze_at(model, &values, &mut m);
+    // Past the budget the CAS stops early: whatever was derived (or failed) is unusable.
+    m.cas.check_budget()?;
+    result
+}
+
+fn analyze_at(
+    model: &Model,
+    values: &HashMap<Symbol, ExprId>,
+    m: &mut Model,
+) -> Result<Analysis, AnalysisError> {
     let parameters = model
         .parameters
         .iter()
@@ -1295,7 +1333,7 @@ pub fn analyze(
     let mut warnings = Vec::new();
 
     // P and the realization.
-    let p = coupling_matrix(&mut m)?;
+    let p = coupling_matrix(m)?;
     let p_rank = m.cas.rank(&p);
     let outputs = m.outputs.len();
     let realization = if outputs > 0 && p_rank == outputs {
@@ -1307,8 +1345,8 @@ pub fn analyze(
     };
 
     // Relative degree and index.
-    let relative_degree = vector_relative_degree(&mut m)?;
-    let (dae_index, hidden) = index_by_reduction(&mut m)?;
+    let relative_degree = vector_relative_degree(m)?;
+    let (dae_index, hidden) = index_by_reduction(m)?;
     let dim = 2 * m.coordinates.len() + m.states.len();
     let internal_dynamics_dim = dim.saturating_sub(hidden);
     if let Some(r) = &relative_degree {
@@ -1328,7 +1366,7 @@ pub fn analyze(
     // The equilibrium, P there, the linearization.
     let lambdas = m.multiplier_symbols();
     let mut equilibrium_outputs = 0.0;
-    let eq = match equilibrium(&mut m, &lambdas, &p) {
+    let eq = match equilibrium(m, &lambdas, &p) {
         Ok((eq, target)) => {
             equilibrium_outputs = target;
             if target != 0.0 {
@@ -1374,7 +1412,7 @@ pub fn analyze(
         let r = servo_cas::number::from_f64(*v).unwrap_or_default();
         point.insert(*s, m.cas.number(r));
     }
-    let tf = linear_pencil(&mut m, &lambdas, &point)?;
+    let tf = linear_pencil(m, &lambdas, &point)?;
     let numerator: Vec<f64> = tf
         .numerator
         .iter()
@@ -1384,7 +1422,7 @@ pub fn analyze(
     // the linearization; it stays accurate where the roots of a degree-126 polynomial (the
     // 64-mass collocated chain) do not.
     let mut uncertain = Vec::new();
-    let zeros = if let Some(z) = zero_dynamics_relative_degree_two(&mut m, &env) {
+    let zeros = if let Some(z) = zero_dynamics_relative_degree_two(m, &env) {
         z
     } else if numerator.iter().all(|c| *c == 0.0) {
         warnings.push(

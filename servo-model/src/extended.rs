@@ -46,7 +46,10 @@ use crate::model::Model;
 pub(crate) fn extended(model: &mut Model) -> Result<Formulation, FormulationError> {
     let values = model.parameter_values(&HashMap::new());
     let mut at = model.at_values(&values);
-    let form = extended_at_values(&mut at)?;
+    let form = extended_at_values(&mut at);
+    // The budget is counted in `at.cas` (the caller's check sees `model.cas` only).
+    at.cas.check_budget()?;
+    let form = form?;
     // `at.cas` extends `model.cas` (same arena, more nodes): every id stays valid.
     model.cas = at.cas;
     Ok(form)

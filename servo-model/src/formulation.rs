@@ -162,14 +162,21 @@ impl From<servo_cas::CasError> for FormulationError {
 }
 
 /// Build `kind` for `model` (parameters stay symbolic).
+///
+/// The derivation runs on the CAS work budget ([`servo_cas::DEFAULT_WORK_LIMIT`], reset
+/// here): past it the result is `Err(… CasError::TooLarge …)`, not an unbounded derivation.
 pub fn formulate(model: &mut Model, kind: Kind) -> Result<Formulation, FormulationError> {
-    match kind {
+    model.cas.reset_work();
+    let result = match kind {
         Kind::Original => original(model),
         Kind::Projected => projected(model),
         Kind::Substituted => substituted(model),
         Kind::Extended => crate::extended::extended(model),
         Kind::Forward => forward(model),
-    }
+    };
+    // Past the budget the CAS stops early: whatever was derived (or failed) is unusable.
+    model.cas.check_budget()?;
+    result
 }
 
 /// Every form that applies to `model`, in [`Kind::ALL`] order, with the reasons for the

@@ -4,6 +4,16 @@
 //! stop the others from being parsed: every error is collected ([`Diagnostics`]) and the
 //! parser resynchronises at the next comma (in lists) or the next section keyword.
 //! **Invariant:** the parser never panics; it returns a tree or all the errors it found.
+//!
+//! Limits (each a spanned error, found by fuzzing, `tests/fuzz_regressions.rs`): nesting
+//! deeper than 128 levels, expression trees taller than 1000 (`a + b + ...` of more than
+//! 1000 operands), and numbers outside what an f64 holds (beyond 1e308, or below 1e-308
+//! and not 0). Names longer than 64 characters get no "did you mean" hint.
+//!
+//! Spans come from proc-macro2 with `span-locations`: outside a proc macro every parsed text
+//! is kept in a thread-local source map with u32 offsets, so a long-running host that parses
+//! gigabytes in one thread must call `proc_macro2::extra::invalidate_current_thread_spans()`
+//! between compilations, once no span (no [`Diagnostics`]) of the earlier ones is alive.
 
 use std::str::FromStr;
 
@@ -14,6 +24,35 @@ use crate::diagnostic::Diagnostics;
 
 /// Expressions nested deeper than this are rejected (the parser recurses).
 const MAX_DEPTH: usize = 128;
+
+/// Expression trees taller than this are rejected: a chain `a + b + c + ...` is a tree as
+/// tall as it is long, and the lowering (and dropping the tree) recurses over the height.
+const MAX_HEIGHT: usize = 1000;
+
+/// The height of an expression tree (a leaf is 1). Only called on trees the parser has
+/// already bounded by [`MAX_HEIGHT`], so the recursion is bounded.
+fn height(e: &Expr) -> usize {
+    1 + match &e.kind {
+        ExprKind::Number(_) | ExprKind::Name(_) => 0,
+        ExprKind::Index { index, .. } => height(index),
+        ExprKind::Call { args, .. } => args.iter().map(height).max().unwrap_or(0),
+        ExprKind::Sum { lo, hi, body, .. } => height(lo).max(height(hi)).max(height(body)),
+        ExprKind::Neg(x) => height(x),
+        ExprKind::Binary { lhs, rhs, .. } => height(lhs).max(height(rhs)),
+    }
+}
+
+/// Whether `r` is 0 or between 1e-308 and 1e308 in magnitude: the generated code computes
+/// in f64, and exact numbers of thousands of digits (`1e9999`) made the analysis take seconds.
+fn in_f64_range(r: &servo_cas::Rational) -> bool {
+    use num_traits::{Signed, Zero};
+    let bound = |s| servo_cas::number::parse_decimal(s).unwrap_or_default();
+    let a = r.abs();
+    a.is_zero() || (a >= bound("1e-308") && a <= bound("1e308"))
+}
+
+/// Names longer than this get no "did you mean" hint.
+const MAX_HINT_LEN: usize = 64;
 
 /// The section keywords, for "unknown section" messages.
 pub const SECTION_KEYWORDS: &[&str] = &[
@@ -574,9 +613,19 @@ impl Parser {
         next: fn(&mut Self, &mut Cursor, usize) -> Option<Expr>,
     ) -> Option<Expr> {
         let mut lhs = next(self, c, depth)?;
+        let mut h = height(&lhs);
         while let Some(&(_, op)) = ops.iter().find(|(ch, _)| c.is_punct(*ch)) {
+            let at = c.span();
             c.bump();
             let rhs = next(self, c, depth)?;
+            h = h.max(height(&rhs)) + 1;
+            if h > MAX_HEIGHT {
+                self.error(
+                    at,
+                    format!("expression too long: more than {MAX_HEIGHT} operators in a row (write a long sum with `sum(i in a..=b, ...)`, or split it with `let`)"),
+                );
+                return None;
+            }
             lhs = Expr {
                 span: lhs.span,
                 kind: ExprKind::Binary {
@@ -670,6 +719,13 @@ impl Parser {
                 c.bump();
                 let text = lit.to_string();
                 match servo_cas::number::parse_decimal(&text) {
+                    Some(r) if !in_f64_range(&r) => {
+                        self.error(
+                            span,
+                            format!("the number `{text}` is out of range: numbers are at most 1e308 in magnitude, and those that are not 0 at least 1e-308 (what an f64 can hold)"),
+                        );
+                        None
+                    }
                     Some(r) => Some(Expr {
                         span,
                         kind: ExprKind::Number(r),
@@ -796,15 +852,21 @@ impl Parser {
 
 /// The candidate closest to `word` by edit distance, if it is close: one edit for words of
 /// two to five letters, two from six letters, none for a single letter (every one-letter
-/// name is one edit from every other, so a hint there would be arbitrary).
+/// name is one edit from every other, so a hint there would be arbitrary). Words longer
+/// than [`MAX_HINT_LEN`] get no hint (the edit distance is quadratic in the length).
 pub(crate) fn closest<'a>(word: &str, candidates: &[&'a str]) -> Option<&'a str> {
-    let allowed = match word.chars().count() {
+    let len = word.chars().count();
+    if len > MAX_HINT_LEN {
+        return None;
+    }
+    let allowed = match len {
         0 | 1 => 0,
         2..=5 => 1,
         _ => 2,
     };
     candidates
         .iter()
+        .filter(|k| k.chars().count().abs_diff(len) <= allowed)
         .map(|k| (edit_distance(word, k), *k))
         .filter(|(d, _)| *d <= allowed && *d > 0)
         .min()

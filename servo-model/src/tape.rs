@@ -26,10 +26,17 @@ pub fn build(
         let v = model
             .cas
             .eval_constant(values[&p.symbol])
+            // `eval_constant` may give NaN or ±inf (1/0): refused like an unbound value.
+            .filter(|v| v.is_finite())
             .ok_or_else(|| EmitError(format!("parameter `{}` has no finite value", p.name)))?;
         params.push(v);
     }
+    model.cas.reset_work();
     let compiled = Compiled::new(model, f)?;
+    model
+        .cas
+        .check_budget()
+        .map_err(|e| EmitError(format!("{} / {}: {e}", model.name, f.kind.as_str())))?;
     // The tape's parameter slots hold the parameters and then the invariants, which are
     // the next inputs of the bodies (see `Compiled::inputs`).
     let invariants = compiled.invariants.eval(&params);

@@ -268,8 +268,20 @@ fn split<'b>(real: &'b mut [f64], n: usize, kn: usize) -> Work<'b> {
     }
 }
 
+/// `max |v_i|`, NaN if any entry is NaN (`f64::max` would drop it, and a NaN residual
+/// would then pass the convergence test).
 fn max_abs(v: &[f64]) -> f64 {
-    v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+    v.iter().fold(0.0f64, |m, x| nan_max(m, x.abs()))
+}
+
+/// `a.max(b)`, but NaN if either is NaN.
+#[inline]
+fn nan_max(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.max(b)
+    }
 }
 
 impl<'a, D: Dae> Integrator<'a, D> {
@@ -531,7 +543,8 @@ impl<'a, D: Dae> Integrator<'a, D> {
             for i in 0..n {
                 trial[i] += dx[i];
                 wdot[i] = (alpha[0] * trial[i] + beta[i]) / dt;
-                scaled_update = scaled_update.max(dx[i].abs() / (tol * (1.0 + trial[i].abs())));
+                scaled_update =
+                    nan_max(scaled_update, dx[i].abs() / (tol * (1.0 + trial[i].abs())));
             }
             stats.iterations += 1;
             self.dae.residual(t, trial, wdot, kvec, f);
@@ -667,7 +680,7 @@ impl<'a, D: Dae> Integrator<'a, D> {
                         d += dt * a[i][j] * wk.dx[j * n + q];
                     }
                     let x = wk.stage[i * n + q];
-                    scaled_update = scaled_update.max(d.abs() / (tol * (1.0 + x.abs())));
+                    scaled_update = nan_max(scaled_update, d.abs() / (tol * (1.0 + x.abs())));
                 }
             }
             stats.iterations += 1;
@@ -794,10 +807,10 @@ pub fn consistent_initial_values<D: Dae>(
         let mut scaled: f64 = 0.0;
         for i in 0..n {
             w[i] += dx[i];
-            scaled = scaled.max(dx[i].abs() / (tol * (1.0 + w[i].abs())));
+            scaled = nan_max(scaled, dx[i].abs() / (tol * (1.0 + w[i].abs())));
         }
         dae.residual(t0, w, zero, k0, f);
-        let residual = f.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let residual = max_abs(f);
         if !residual.is_finite() || !scaled.is_finite() {
             return Err(SolveError::NonFinite { step: 0, t: t0 });
         }
@@ -805,7 +818,7 @@ pub fn consistent_initial_values<D: Dae>(
             return Ok(iteration);
         }
     }
-    let residual = f.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let residual = max_abs(f);
     Err(SolveError::NoConvergence {
         step: 0,
         t: t0,

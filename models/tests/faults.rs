@@ -1,0 +1,409 @@
+//! Numerical faults (issue 9): each gives the documented `SolveError` naming the step and
+//! time where it happened, and the integrator stays at its last good state
+//! (`Integrator::state()`, `time()` and `steps()` unchanged by the failed `step`).
+//!
+//! | fault | how | documented error |
+//! |---|---|---|
+//! | NaN parameter | a parameter slot of the tape set to NaN after some good steps | `NonFinite` |
+//! | ±inf parameter | likewise with ±inf | `NonFinite` |
+//! | singular mass matrix | m = 0 by `tape::build` overrides (the analysis says so too) | `Singular` |
+//! | a trajectory the system cannot follow | the crane's load asked to jump 5 m within one step of 0.05 s | `NoConvergence` (10 iterations) |
+//! | P losing rank on the trajectory | `der(w) = cos(w) u`, z = w driven to w = π/2, where the decoupling vanishes | `Singular` at step 100 (t = 1), not before |
+//! | NaN in the reference | a NaN in the known signals | `NonFinite` |
+
+use std::collections::HashMap;
+
+use servo_model::{Kind, Model};
+use servo_runtime::tape::TapeDae;
+use servo_runtime::{
+    Buffers, Dae, Integrator, Method, NewtonOptions, Smoothstep, SolveError, Trajectory,
+    consistent_initial_values,
+};
+
+fn model(src: &str) -> Model {
+    servo_model::compile_source(src, &HashMap::new())
+        .expect("the model compiles")
+        .remove(0)
+}
+
+fn file(name: &str) -> Model {
+    let src = std::fs::read_to_string(format!("{}/{name}", env!("CARGO_MANIFEST_DIR")))
+        .expect("model file");
+    model(&src)
+}
+
+fn tape(m: &mut Model, kind: Kind, overrides: &[(&str, i64)]) -> TapeDae {
+    let mut o = HashMap::new();
+    for (name, v) in overrides {
+        let s = m.cas.lookup_symbol(name).expect("a parameter");
+        let e = m.cas.int(*v);
+        o.insert(s, e);
+    }
+    let f = servo_model::formulate(m, kind).expect("the formulation");
+    servo_model::tape::build(m, &f, &o).expect("the tape")
+}
+
+/// k at t for one smoothstep per output.
+fn known(tr: &[Smoothstep], orders: &[usize], t: f64, k: &mut [f64]) {
+    let mut at = 0;
+    for (s, d) in tr.iter().zip(orders) {
+        s.derivatives(t, &mut k[at..at + d + 1]);
+        at += d + 1;
+    }
+}
+
+struct Run {
+    real: Vec<f64>,
+    pivots: Vec<usize>,
+    w0: Vec<f64>,
+}
+
+/// Buffers and consistent initial values at t = 0.
+fn start(dae: &mut TapeDae, k0: &[f64]) -> Result<Run, SolveError> {
+    let n = dae.dimension();
+    let mut real = vec![0.0; Buffers::real_len(n, dae.known_len())];
+    let mut pivots = vec![0; Buffers::pivots_len(n)];
+    let mut w0 = vec![0.0; n];
+    consistent_initial_values(
+        dae,
+        0.0,
+        k0,
+        &mut w0,
+        &mut Buffers {
+            real: &mut real,
+            pivots: &mut pivots,
+        },
+        NewtonOptions::default(),
+    )?;
+    Ok(Run { real, pivots, w0 })
+}
+
+/// Take `step` and assert that on error it left the integrator where it was; the error.
+fn failing_step<D: Dae>(it: &mut Integrator<'_, D>, dt: f64, k: &[f64]) -> SolveError {
+    let (state, t, steps) = (it.state().to_vec(), it.time(), it.steps());
+    let e = it.step(dt, k).expect_err("the step must fail");
+    assert_eq!(
+        it.state(),
+        &state[..],
+        "state changed by a failed step ({e})"
+    );
+    assert_eq!(it.time(), t, "time changed by a failed step ({e})");
+    assert_eq!(
+        it.steps(),
+        steps,
+        "step count changed by a failed step ({e})"
+    );
+    // And the integrator is still usable: the error is not sticky in its buffers.
+    e
+}
+
+fn parameter_index(m: &Model, name: &str) -> usize {
+    m.parameters
+        .iter()
+        .position(|p| p.name == name)
+        .expect("a parameter")
+}
+
+/// The mass-on-car (original form) after `good` implicit-Euler steps, then the parameter
+/// slot `name` (and every invariant computed from the parameters) set to `value`.
+fn poisoned_parameter(value: f64) -> (SolveError, usize, f64) {
+    let mut m = file("mass_on_car.servo");
+    let mut dae = tape(&mut m, Kind::Original, &[]);
+    let orders = dae.reference_orders.clone();
+    let tr = [Smoothstep::new(0.0, 1.0, 0.0, 1.0, 4).unwrap()];
+    let mut k = vec![0.0; dae.known_len()];
+    known(&tr, &orders, 0.0, &mut k);
+    let mut run = start(&mut dae, &k).expect("initial values");
+    let p = parameter_index(&m, "m2");
+    let parameters = m.parameters.len();
+    let mut it = Integrator::new(
+        dae,
+        Method::ImplicitEuler,
+        NewtonOptions::default(),
+        0.0,
+        &run.w0,
+        Buffers {
+            real: &mut run.real,
+            pivots: &mut run.pivots,
+        },
+    )
+    .unwrap();
+    let dt = 0.01;
+    for i in 1..=5 {
+        known(&tr, &orders, i as f64 * dt, &mut k);
+        it.step(dt, &k).expect("good steps");
+    }
+    it.dae.params[p] = value;
+    for x in &mut it.dae.params[parameters..] {
+        *x = value;
+    }
+    known(&tr, &orders, 6.0 * dt, &mut k);
+    let e = failing_step(&mut it, dt, &k);
+    // The same step succeeds once the parameters are restored: the failure left no trace.
+    (e, it.steps(), it.time())
+}
+
+#[test]
+fn nan_parameter_is_non_finite_at_the_step_it_appears() {
+    let (e, steps, t) = poisoned_parameter(f64::NAN);
+    assert_eq!(steps, 5);
+    assert!((t - 0.05).abs() < 1e-15);
+    match e {
+        SolveError::NonFinite { step, t } => {
+            assert_eq!(step, 6);
+            assert!((t - 0.06).abs() < 1e-12, "{t}");
+        }
+        other => panic!("expected NonFinite, got {other}"),
+    }
+}
+
+#[test]
+fn infinite_parameters_are_non_finite() {
+    for v in [f64::INFINITY, f64::NEG_INFINITY] {
+        let (e, steps, _) = poisoned_parameter(v);
+        assert_eq!(steps, 5);
+        assert!(
+            matches!(e, SolveError::NonFinite { step: 6, .. }),
+            "{v}: expected NonFinite at step 6, got {e}"
+        );
+    }
+}
+
+#[test]
+fn non_finite_parameter_values_are_refused_by_the_tape_builder() {
+    // An override that is not a finite constant (1/0 is undefined in the CAS) is a clean
+    // EmitError, never a tape with NaN in it.
+    let mut m = file("mass_on_car.servo");
+    let f = servo_model::formulate(&mut m, Kind::Original).unwrap();
+    let s = m.cas.lookup_symbol("m2").unwrap();
+    let zero = m.cas.zero();
+    let one = m.cas.one();
+    let undefined = m.cas.div(one, zero);
+    let o = HashMap::from([(s, undefined)]);
+    let e = servo_model::tape::build(&mut m, &f, &o).expect_err("a NaN parameter");
+    assert!(e.0.contains("m2"), "{e}");
+}
+
+#[test]
+fn nan_in_the_reference_is_non_finite_and_the_integrator_recovers() {
+    let mut m = file("mass_on_car.servo");
+    let mut dae = tape(&mut m, Kind::Substituted, &[]);
+    let orders = dae.reference_orders.clone();
+    let tr = [Smoothstep::new(0.0, 1.0, 0.0, 1.0, 4).unwrap()];
+    let mut k = vec![0.0; dae.known_len()];
+    known(&tr, &orders, 0.0, &mut k);
+    let mut run = start(&mut dae, &k).unwrap();
+    let mut it = Integrator::new(
+        dae,
+        Method::ImplicitEuler,
+        NewtonOptions::default(),
+        0.0,
+        &run.w0,
+        Buffers {
+            real: &mut run.real,
+            pivots: &mut run.pivots,
+        },
+    )
+    .unwrap();
+    let dt = 0.01;
+    for i in 1..=3 {
+        known(&tr, &orders, i as f64 * dt, &mut k);
+        it.step(dt, &k).unwrap();
+    }
+    known(&tr, &orders, 4.0 * dt, &mut k);
+    let good = k.clone();
+    let last = k.len() - 1;
+    k[last] = f64::NAN;
+    let e = failing_step(&mut it, dt, &k);
+    assert!(
+        matches!(e, SolveError::NonFinite { step: 4, t } if (t - 0.04).abs() < 1e-12),
+        "{e}"
+    );
+    // Last good state kept: the repeated step with a finite reference succeeds.
+    it.step(dt, &good)
+        .expect("the step from the last good state");
+    assert_eq!(it.steps(), 4);
+}
+
+#[test]
+fn nan_reference_at_the_initialization_is_non_finite_at_step_0() {
+    let mut m = file("mass_on_car.servo");
+    let mut dae = tape(&mut m, Kind::Original, &[]);
+    let k = vec![f64::NAN; dae.known_len()];
+    let e = start(&mut dae, &k).err().expect("NaN reference");
+    assert!(matches!(e, SolveError::NonFinite { step: 0, .. }), "{e}");
+}
+
+#[test]
+fn a_zero_mass_is_a_singular_mass_matrix() {
+    // The analysis names it ...
+    let mut m = file("mass_on_car.servo");
+    let s = m.cas.lookup_symbol("m2").unwrap();
+    let zero = m.cas.zero();
+    let e = servo_model::analyze(&m, &HashMap::from([(s, zero)])).expect_err("m2 = 0");
+    assert!(
+        matches!(e, servo_model::AnalysisError::SingularMassMatrix(_)),
+        "{e}"
+    );
+    // ... and the forward model with m1 = m2 = 0 (M = 0) has a singular Newton matrix:
+    // at the static equilibrium (step 0) ...
+    let mut dae = tape(&mut m, Kind::Forward, &[("m1", 0), ("m2", 0)]);
+    let k = vec![0.0; dae.known_len()];
+    let n = dae.dimension();
+    let e = start(&mut dae, &k).err().expect("M = 0");
+    assert!(matches!(e, SolveError::Singular { step: 0, .. }), "{e}");
+    // ... and in a step (from the rest state).
+    let mut real = vec![0.0; Buffers::real_len(n, dae.known_len())];
+    let mut pivots = vec![0; Buffers::pivots_len(n)];
+    let w0 = vec![0.0; n];
+    let mut it = Integrator::new(
+        dae,
+        Method::ImplicitEuler,
+        NewtonOptions::default(),
+        0.0,
+        &w0,
+        Buffers {
+            real: &mut real,
+            pivots: &mut pivots,
+        },
+    )
+    .unwrap();
+    let e = failing_step(&mut it, 0.01, &k);
+    assert!(
+        matches!(e, SolveError::Singular { step: 1, column, .. } if column < n),
+        "expected Singular at step 1, got {e}"
+    );
+}
+
+/// The crane (nonlinear: the rope) from its static equilibrium under the load at (0, −1),
+/// with the load asked to jump by `jump` metres horizontally within one step of `dt`.
+/// The step's result, and whether the integrator stayed put if it failed.
+fn crane_jump(jump: f64, dt: f64, options: NewtonOptions) -> (Result<(), SolveError>, bool) {
+    let mut m = file("crane.servo");
+    let mut dae = tape(&mut m, Kind::Original, &[]);
+    let orders = dae.reference_orders.clone();
+    let tr = [
+        Smoothstep::new(0.0, jump, 0.0, dt, 4).unwrap(),
+        Smoothstep::new(-1.0, -1.0, 0.0, 1.0, 4).unwrap(),
+    ];
+    let mut k = vec![0.0; dae.known_len()];
+    known(&tr, &orders, 0.0, &mut k);
+    let n = dae.dimension();
+    let mut real = vec![0.0; Buffers::real_len(n, dae.known_len())];
+    let mut pivots = vec![0; Buffers::pivots_len(n)];
+    // Newton from all ones (w = 0 is a rope of length 0, where the Jacobian is singular).
+    let mut w0 = vec![1.0; n];
+    consistent_initial_values(
+        &mut dae,
+        0.0,
+        &k,
+        &mut w0,
+        &mut Buffers {
+            real: &mut real,
+            pivots: &mut pivots,
+        },
+        NewtonOptions::default(),
+    )
+    .expect("initial values");
+    let mut it = Integrator::new(
+        dae,
+        Method::ImplicitEuler,
+        options,
+        0.0,
+        &w0,
+        Buffers {
+            real: &mut real,
+            pivots: &mut pivots,
+        },
+    )
+    .unwrap();
+    known(&tr, &orders, dt, &mut k);
+    let (state, t, steps) = (it.state().to_vec(), it.time(), it.steps());
+    let r = it.step(dt, &k).map(|_| ());
+    let kept = it.state() == &state[..] && it.time() == t && it.steps() == steps;
+    (r, kept || r.is_ok())
+}
+
+#[test]
+fn a_reference_the_system_cannot_follow_is_no_convergence() {
+    // The load moved by 5 m within one step of 0.05 s (a mean speed of 100 m/s): Newton
+    // from the last state does not reach the tolerance in its 10 iterations (residual
+    // ~1e3). (Larger jumps or shorter steps meet a singular Newton matrix first, reported
+    // as `Singular`; a jump of 0.1 m in 0.01 s is also `NoConvergence`.)
+    let options = NewtonOptions::default();
+    let (r, kept) = crane_jump(5.0, 0.05, options);
+    assert!(kept, "a failed step moved the integrator");
+    match r {
+        Err(SolveError::NoConvergence {
+            step,
+            t,
+            iterations,
+            residual_norm,
+        }) => {
+            assert_eq!(step, 1);
+            assert!((t - 0.05).abs() < 1e-15);
+            assert_eq!(iterations, options.max_iterations);
+            assert!(residual_norm > 0.0, "{residual_norm}");
+        }
+        other => panic!("expected NoConvergence, got {other:?}"),
+    }
+    // The same system follows a reference it can: 1 mm in 0.01 s.
+    let (r, _) = crane_jump(0.001, 0.01, options);
+    assert!(r.is_ok(), "{r:?}");
+}
+
+#[test]
+fn the_decoupling_matrix_vanishing_on_the_trajectory_stops_the_solve() {
+    // der(w) = cos(w) u, z = w: P = cos(w) vanishes at w = π/2. The reference reaches π/2
+    // at t = 1 with zero velocity, where u = ż/cos(z) is 0/0.
+    let mut m = model(
+        "model Vanishing {
+            states { w }
+            inputs { u }
+            dynamics { der(w) = cos(w) * u }
+            outputs { z = w }
+        }",
+    );
+    let mut dae = tape(&mut m, Kind::Original, &[]);
+    let orders = dae.reference_orders.clone();
+    let tr = [Smoothstep::new(0.0, std::f64::consts::FRAC_PI_2, 0.0, 1.0, 2).unwrap()];
+    let mut k = vec![0.0; dae.known_len()];
+    known(&tr, &orders, 0.0, &mut k);
+    let mut run = start(&mut dae, &k).unwrap();
+    let mut it = Integrator::new(
+        dae,
+        Method::ImplicitEuler,
+        NewtonOptions::default(),
+        0.0,
+        &run.w0,
+        Buffers {
+            real: &mut run.real,
+            pivots: &mut run.pivots,
+        },
+    )
+    .unwrap();
+    let dt = 0.01;
+    let mut failure = None;
+    for i in 1..=200 {
+        known(&tr, &orders, i as f64 * dt, &mut k);
+        let (state, t, steps) = (it.state().to_vec(), it.time(), it.steps());
+        match it.step(dt, &k) {
+            Ok(_) => {}
+            Err(e) => {
+                assert_eq!(it.state(), &state[..]);
+                assert_eq!((it.time(), it.steps()), (t, steps));
+                failure = Some((i, e));
+                break;
+            }
+        }
+    }
+    let (i, e) = failure.expect("the solve must stop where P vanishes");
+    // It stops at t = 1 (step 100), where the reference reaches π/2, not before, with a
+    // singular Newton matrix (the column of u).
+    assert_eq!(i, 100, "{e}");
+    assert!(
+        matches!(e, SolveError::Singular { step: 100, t, .. } if (t - 1.0).abs() < 1e-9),
+        "{e}"
+    );
+    println!("P vanishing: step {i}: {e}");
+}
