@@ -582,18 +582,21 @@ pub fn relative_degree(
 
 // ---- index reduction ----------------------------------------------------------------------
 
-/// The rank of `j` at a pseudo-random point (all free symbols in [0.3, 1.7], fixed seed), or
-/// `None` if it cannot be evaluated there. A rank found this way is a lower bound of the
-/// generic rank, and equals it unless the point is special (probability zero).
-fn sampled_rank(cas: &Cas, j: &Matrix) -> Option<usize> {
-    let mut symbols: Vec<Symbol> = j
-        .entries()
-        .iter()
+/// Every free symbol of `exprs` at a pseudo-random value in [0.3, 1.7], the same for the
+/// same `seed`: a generic point (away from 0, where divisions and square roots of
+/// coordinates are singular) for rank decisions that hold almost everywhere.
+pub(crate) fn sample_point<'a>(
+    cas: &Cas,
+    exprs: impl IntoIterator<Item = &'a ExprId>,
+    seed: u64,
+) -> HashMap<Symbol, f64> {
+    let mut symbols: Vec<Symbol> = exprs
+        .into_iter()
         .flat_map(|e| cas.free_symbols(*e))
         .collect();
     symbols.sort();
     symbols.dedup();
-    let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut state = seed;
     let mut env = HashMap::new();
     for s in symbols {
         state = state
@@ -601,6 +604,14 @@ fn sampled_rank(cas: &Cas, j: &Matrix) -> Option<usize> {
             .wrapping_add(1_442_695_040_888_963_407);
         env.insert(s, 0.3 + 1.4 * ((state >> 11) as f64 / (1u64 << 53) as f64));
     }
+    env
+}
+
+/// The rank of `j` at a pseudo-random point (all free symbols in [0.3, 1.7], fixed seed), or
+/// `None` if it cannot be evaluated there. A rank found this way is a lower bound of the
+/// generic rank, and equals it unless the point is special (probability zero).
+fn sampled_rank(cas: &Cas, j: &Matrix) -> Option<usize> {
+    let env = sample_point(cas, j.entries(), 0x9e37_79b9_7f4a_7c15);
     let rows: Vec<Vec<f64>> = (0..j.rows())
         .map(|r| {
             (0..j.cols())

@@ -154,27 +154,12 @@ fn extended_at_values(model: &mut Model) -> Result<Formulation, FormulationError
     )
 }
 
-/// Every free symbol of `exprs` (unknowns, t, references; parameters are numbers here) at
-/// a pseudo-random value in [0.3, 1.7], the same on every call.
+/// The generic point of this module's choices ([`crate::analysis::sample_point`]).
 fn sample_point<'a>(
     cas: &Cas,
     exprs: impl IntoIterator<Item = &'a ExprId>,
 ) -> HashMap<Symbol, f64> {
-    let mut symbols: Vec<Symbol> = exprs
-        .into_iter()
-        .flat_map(|e| cas.free_symbols(*e))
-        .collect();
-    symbols.sort();
-    symbols.dedup();
-    let mut state: u64 = 0x2545_f491_4f6c_dd1d;
-    let mut env = HashMap::new();
-    for s in symbols {
-        state = state
-            .wrapping_mul(6_364_136_223_846_793_005)
-            .wrapping_add(1_442_695_040_888_963_407);
-        env.insert(s, 0.3 + 1.4 * ((state >> 11) as f64 / (1u64 << 53) as f64));
-    }
-    env
+    crate::analysis::sample_point(cas, exprs, 0x2545_f491_4f6c_dd1d)
 }
 
 /// Indices into `candidates` of as many unknowns as there are `constraints`, with the
