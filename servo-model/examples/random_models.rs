@@ -37,9 +37,14 @@ fn main() {
             "--hang-seconds" => hang = v.parse().expect("--hang-seconds T"),
             "--out" => dir = v,
             "--file" => file = Some(v),
+            // The CAS work budget per stage (default servo_cas::DEFAULT_WORK_LIMIT).
+            "--work-limit" => random_models::WORK_LIMIT.store(
+                v.parse().expect("--work-limit N"),
+                std::sync::atomic::Ordering::Relaxed,
+            ),
             other => {
                 eprintln!(
-                    "unknown argument `{other}`: --models N --seed S [--hang-seconds T] [--out DIR]"
+                    "unknown argument `{other}`: --models N --seed S [--hang-seconds T] [--out DIR] [--work-limit N]"
                 );
                 std::process::exit(2);
             }
