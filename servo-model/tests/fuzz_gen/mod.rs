@@ -94,37 +94,25 @@ pub struct Input {
     pub consts: HashMap<String, i64>,
 }
 
-const KEYWORDS: &[&str] = &[
-    "model",
-    "parameters",
-    "const",
-    "coordinates",
-    "inputs",
-    "outputs",
-    "mass_matrix",
-    "forces",
-    "input_matrix",
-    "kinetic_energy",
-    "potential_energy",
-    "dissipation",
-    "generalized_forces",
-    "constraints",
-    "states",
-    "dynamics",
-    "let",
-    "der",
-    "sum",
-    "in",
-    "pi",
-    "t",
-    "sin",
-    "cos",
-    "tan",
-    "exp",
-    "ln",
-    "sqrt",
-    "abs",
+/// The keywords the tokens are drawn from: `model`, the parser's own section keywords (so a
+/// new section is fuzzed without touching this file), then the words inside expressions.
+const OTHER_KEYWORDS: &[&str] = &[
+    "der", "sum", "in", "pi", "t", "sin", "cos", "tan", "exp", "ln", "sqrt", "abs",
 ];
+
+/// Keyword `i` of `model`, `servo_model::parser::SECTION_KEYWORDS`, `OTHER_KEYWORDS`.
+fn keyword(i: usize) -> &'static str {
+    let sections = servo_model::parser::SECTION_KEYWORDS;
+    match i {
+        0 => "model",
+        i if i <= sections.len() => sections[i - 1],
+        i => OTHER_KEYWORDS[i - 1 - sections.len()],
+    }
+}
+
+fn keyword_count() -> usize {
+    1 + servo_model::parser::SECTION_KEYWORDS.len() + OTHER_KEYWORDS.len()
+}
 
 const IDENTS: &[&str] = &[
     "x", "y", "x1", "s1", "F", "F1", "F2", "z", "w", "m", "k", "d", "f", "i", "j", "alpha", "M",
@@ -185,7 +173,7 @@ const COMMENTS: &[&str] = &[
 
 fn random_token(rng: &mut Rng) -> String {
     match rng.below(10) {
-        0..=2 => rng.pick(KEYWORDS).to_string(),
+        0..=2 => keyword(rng.below(keyword_count())).to_string(),
         3..=4 => rng.pick(IDENTS).to_string(),
         5..=6 => rng.pick(NUMBERS).to_string(),
         7..=8 => rng.pick(PUNCT).to_string(),
