@@ -7,7 +7,8 @@ use crate::expr::{ExprId, Func, Node, Symbol};
 
 impl Cas {
     /// `∂e/∂s`, in canonical form. Results are memoised in the arena, so differentiating
-    /// shared subexpressions (or the same expression again) costs nothing.
+    /// shared subexpressions (or the same expression again) costs nothing. Past the work
+    /// budget ([`Cas::over_budget`]) it stops and returns the undefined expression.
     pub fn diff(&mut self, e: ExprId, s: Symbol) -> ExprId {
         if let Some(&d) = self.diff_memo.get(&(e, s)) {
             return d;
@@ -32,6 +33,11 @@ impl Cas {
                     }
                 }
                 continue;
+            }
+            if self.over_budget() {
+                // Out of budget: the caller's `check_budget` reports it; what is memoised
+                // so far is exact, the rest is not derived.
+                return self.undefined();
             }
             let d = self.diff_node(n, s, &local);
             local.insert(n, d);

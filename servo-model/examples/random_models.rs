@@ -10,12 +10,14 @@
 //! model is saved to `random_model_failures/<seed>-<i>.servo` (with its failure in a
 //! comment). A watchdog saves the model and exits with status 3 when one takes longer
 //! than `--hang-seconds` (default 60). Single-threaded (the watchdog only sleeps).
+//!
+//! Each saved model's first line names its run seed; `--file F --seed <run seed>` reruns
+//! that one model stage by stage (the harness draws parameters and trajectories from it).
 
 #[path = "../tests/support/random_models.rs"]
 mod random_models;
 
 use std::collections::BTreeMap;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -44,7 +46,7 @@ fn main() {
             ),
             other => {
                 eprintln!(
-                    "unknown argument `{other}`: --models N --seed S [--hang-seconds T] [--out DIR] [--work-limit N]"
+                    "unknown argument `{other}`: --models N --seed S [--hang-seconds T] [--out DIR] [--work-limit N] | --file F [--seed RUN_SEED]"
                 );
                 std::process::exit(2);
             }
@@ -60,18 +62,21 @@ fn main() {
         return;
     }
 
-    // Watchdog: the start of the current model (ms since `epoch`, 0 = idle) and its source.
-    let epoch = Instant::now();
-    let started = Arc::new(AtomicU64::new(0));
-    let current = Arc::new(Mutex::new(String::new()));
+    // Watchdog: the start and source of the model in flight (`None` between two models).
+    let in_flight: Arc<Mutex<Option<(Instant, String)>>> = Arc::new(Mutex::new(None));
     {
-        let (started, current, dir) = (started.clone(), current.clone(), dir.clone());
+        let (in_flight, dir) = (in_flight.clone(), dir.clone());
         std::thread::spawn(move || {
             loop {
                 std::thread::sleep(Duration::from_millis(500));
-                let s = started.load(Ordering::SeqCst);
-                if s != 0 && epoch.elapsed().as_millis() as u64 - s > hang * 1000 {
-                    let src = current.lock().map(|s| s.clone()).unwrap_or_default();
+                let hung = match in_flight.lock() {
+                    Ok(slot) => slot
+                        .as_ref()
+                        .filter(|(start, _)| start.elapsed() > Duration::from_secs(hang))
+                        .map(|(_, src)| src.clone()),
+                    Err(_) => None,
+                };
+                if let Some(src) = hung {
                     let _ = std::fs::create_dir_all(&dir);
                     let path = format!("{dir}/hang-{seed}.servo");
                     let _ = std::fs::write(&path, &src);
@@ -92,12 +97,16 @@ fn main() {
     for i in 0..models {
         let (family, src) = generate(&mut rng);
         *families.entry(family).or_default() += 1;
-        if let Ok(mut c) = current.lock() {
-            *c = format!("// model {i} of seed {seed} ({family})\n{src}");
+        // The harness's own seed for this model: `--file F --seed <run seed>` reruns it.
+        let run_seed = seed.wrapping_mul(1_000_003).wrapping_add(i as u64);
+        if let Ok(mut slot) = in_flight.lock() {
+            let header = format!("// model {i} of seed {seed} ({family}), run seed {run_seed}");
+            *slot = Some((Instant::now(), format!("{header}\n{src}")));
         }
-        started.store(epoch.elapsed().as_millis() as u64 + 1, Ordering::SeqCst);
-        let out = run(&src, seed.wrapping_mul(1_000_003).wrapping_add(i as u64));
-        started.store(0, Ordering::SeqCst);
+        let out = run(&src, run_seed);
+        if let Ok(mut slot) = in_flight.lock() {
+            *slot = None;
+        }
         for (k, v) in &out.counts {
             *totals.entry(k.clone()).or_default() += v;
         }
@@ -109,7 +118,7 @@ fn main() {
             failures += 1;
             let _ = std::fs::create_dir_all(&dir);
             let path = format!("{dir}/{seed}-{i}.servo");
-            let mut text = String::new();
+            let mut text = format!("// model {i} of seed {seed} ({family}), run seed {run_seed}\n");
             for f in &out.failures {
                 for line in f.lines() {
                     text += &format!("// {line}\n");

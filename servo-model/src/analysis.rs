@@ -425,6 +425,10 @@ impl Flow {
                 }
             }
         }
+        if cas.over_budget() {
+            // A derivative stopped at the budget: do not sum and simplify what it left.
+            return e;
+        }
         let sum = cas.add(&terms);
         cas.simplify(sum)
     }

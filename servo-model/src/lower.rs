@@ -375,6 +375,10 @@ impl<'a> Lowerer<'a> {
         self.lower_constraints();
         self.lower_dynamics();
         self.lower_outputs();
+        if let Err(e) = self.cas.check_budget() {
+            // Past the budget the derivatives stopped (`Cas::diff`): nothing derived is kept.
+            self.error(self.ast.name.span(), e.to_string());
+        }
     }
 
     fn finish(mut self) -> Model {

@@ -212,32 +212,19 @@ fn actuated_chain_zero_dynamics_eigenvalues_terminate() {
     assert!(a.internal_dynamics_dim > 0);
 }
 
-/// Model 167 of seed 3 (`random_models --models 5000 --seed 3 --work-limit 2000000`): four
-/// bodies on inclines at parameter angles ran past the 120 s watchdog. Rerun with
-/// `cargo run --release -p servo-model --example random_models -- --file
-/// servo-model/tests/random_model_regressions/four_inclines_hang.servo`. Open (issue 9):
-/// some stage on this path does not check the work budget.
+/// Saved by the watchdog of `random_models --models 5000 --seed N --work-limit 2000000`
+/// (model 167 of seed 3, 566 of seed 4, 540 of seed 5) as runs past 120 s. They were false
+/// alarms: the watchdog computed `now_ms - start_ms` in `u64`, with `start_ms` stored one
+/// millisecond ahead, so a check in the millisecond a model started wrapped to about
+/// 1.8·10¹⁹ ms (one check in a few hundred models). Each finishes in at most 2 s in release
+/// with the harness's run seed (`random_models --file F --seed 3000176 / 4000566 / 5000555
+/// --work-limit 2000000`); kept as finish-time checks of every compiler stage.
 #[test]
-#[ignore = "open (issue 9): runs past 120 s; a stage without a budget check"]
-fn four_inclines_finish() {
-    finishes_cleanly(
-        include_str!("random_model_regressions/four_inclines_hang.servo"),
-        Duration::from_secs(60),
-    );
-}
-
-/// Model 540 of seed 5 and model 566 of seed 4 (`random_models --models 5000 --seed N
-/// --work-limit 2000000`): ran past the 120 s watchdog in the harness, although `servo
-/// analyze` and `servo solve` on the same files end in clean errors within a second, and
-/// the compiler stages below finish in seconds. Open (issue 9): the hang is in one of the
-/// harness's later stages (the tape's finite-difference check, the consistent initial
-/// values or the 20 steps), not yet identified; `random_models --file` on these files
-/// reproduces it.
-#[test]
-fn small_chains_finish() {
+fn models_saved_by_the_watchdog_finish() {
     for src in [
-        include_str!("random_model_regressions/three_masses_two_inputs_hang.servo"),
-        include_str!("random_model_regressions/six_masses_sine_output_hang.servo"),
+        include_str!("random_model_regressions/four_inclines.servo"),
+        include_str!("random_model_regressions/three_masses_two_inputs.servo"),
+        include_str!("random_model_regressions/six_masses_sine_output.servo"),
     ] {
         finishes_cleanly(src, Duration::from_secs(60));
     }
