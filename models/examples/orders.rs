@@ -5,63 +5,27 @@
 //!
 //! `cargo run --release -p models --example orders`
 use models::MassOnCar;
-use servo_runtime::{
-    Buffers, Dae, Integrator, Method, NewtonOptions, Smoothstep, Trajectory,
-    consistent_initial_values,
-};
+use servo_runtime::{Dae, Method, Schedule, Smoothstep, Trajectory, integrate};
 
-fn e_max<D: Dae>(
-    mut dae: D,
-    method: Method,
-    order: usize,
-    u: usize,
-    dt: f64,
-    skip: f64,
-) -> Result<f64, String> {
+fn e_max<D: Dae>(dae: D, method: Method, u: usize, dt: f64, skip: f64) -> Result<f64, String> {
     let traj = Smoothstep::new(0.5, 2.5, 0.0, 10.0, 6).map_err(|e| e.to_string())?;
-    let n = dae.dimension();
-    let mut real = vec![0.0; Buffers::real_len(n, order + 1)];
-    let mut piv = vec![0; Buffers::pivots_len(n)];
-    let mut k = vec![0.0; order + 1];
-    traj.derivatives(0.0, &mut k);
-    let mut w = vec![0.0; n];
-    let opts = NewtonOptions::default();
-    consistent_initial_values(
-        &mut dae,
-        0.0,
-        &k,
-        &mut w,
-        &mut Buffers {
-            real: &mut real,
-            pivots: &mut piv,
-        },
-        opts,
-    )
-    .map_err(|e| e.to_string())?;
-    let mut it = Integrator::new(
-        dae,
-        method,
-        opts,
-        0.0,
-        &w,
-        Buffers {
-            real: &mut real,
-            pivots: &mut piv,
-        },
-    )
-    .map_err(|e| e.to_string())?;
-    let steps = (10.0 / dt).round() as usize;
+    let schedule = Schedule::until(method, 0.0, 10.0, dt);
     let mut worst: f64 = 0.0;
     let mut d = [0.0; 5];
-    for i in 1..=steps {
-        it.step_with(dt, |t, out| traj.derivatives(t, out))
-            .map_err(|e| e.to_string())?;
-        traj.derivatives(i as f64 * dt, &mut d);
-        let exact = 2.0 * d[2] + d[4] / 5.0;
-        if i as f64 * dt >= skip {
-            worst = worst.max((it.state()[u] - exact).abs());
-        }
-    }
+    integrate(
+        dae,
+        &schedule,
+        |t, out| traj.derivatives(t, out),
+        |it, stats| {
+            let t = schedule.time(it.steps());
+            if stats.is_some() && t >= skip {
+                traj.derivatives(t, &mut d);
+                let exact = 2.0 * d[2] + d[4] / 5.0;
+                worst = worst.max((it.state()[u] - exact).abs());
+            }
+        },
+    )
+    .map_err(|e| e.to_string())?;
     Ok(worst)
 }
 
@@ -81,18 +45,15 @@ fn main() {
         println!(
             "mass-on-car, flat case: e_max of F [N] against Eq. 4.7 over t >= {skip} s (dt = {dts:?})"
         );
-        for (form, order, u) in [
-            ("original", 0, 4),
-            ("projected", 2, 4),
-            ("substituted", 2, 2),
-        ] {
+        // (form, index of the input F among its unknowns)
+        for (form, u) in [("original", 4), ("projected", 4), ("substituted", 2)] {
             for (name, m) in methods {
                 let errs: Vec<Result<f64, String>> = dts
                     .iter()
                     .map(|dt| match form {
-                        "original" => e_max(p.original(), m, order, u, *dt, skip),
-                        "projected" => e_max(p.projected(), m, order, u, *dt, skip),
-                        _ => e_max(p.substituted(), m, order, u, *dt, skip),
+                        "original" => e_max(p.original(), m, u, *dt, skip),
+                        "projected" => e_max(p.projected(), m, u, *dt, skip),
+                        _ => e_max(p.substituted(), m, u, *dt, skip),
                     })
                     .collect();
                 let text: Vec<String> = errs

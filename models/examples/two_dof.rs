@@ -10,8 +10,7 @@ use models::MassOnCar;
 use nalgebra::{DMatrix, DVector};
 use plotters::prelude::*;
 use servo_runtime::{
-    Buffers, Dae, Integrator, Method, NewtonOptions, Smoothstep, Trajectory,
-    consistent_initial_values,
+    Buffers, Dae, Integrator, Method, NewtonOptions, Schedule, Smoothstep, Trajectory, integrate,
 };
 
 const DT: f64 = 0.01;
@@ -40,46 +39,20 @@ fn main() -> Result<(), String> {
 
 /// u_ffw and x_d = (x1, s1, v1, v_s) at the control instants, from the projected form.
 fn inverse_model(reference: &Smoothstep) -> Result<(Vec<[f64; 4]>, Vec<f64>), String> {
-    let mut dae = MassOnCar::default().projected();
-    let n = dae.dimension();
-    let mut real = vec![0.0; Buffers::real_len(n, dae.known_len())];
-    let mut pivots = vec![0; Buffers::pivots_len(n)];
-    let mut k = vec![0.0; dae.known_len()];
-    reference.derivatives(0.0, &mut k);
-    let mut w = vec![0.0; n];
-    let opts = NewtonOptions::default();
-    consistent_initial_values(
-        &mut dae,
-        0.0,
-        &k,
-        &mut w,
-        &mut Buffers {
-            real: &mut real,
-            pivots: &mut pivots,
-        },
-        opts,
-    )
-    .map_err(|e| e.to_string())?;
-    let mut it = Integrator::new(
+    let dae = MassOnCar::default().projected();
+    let schedule = Schedule::until(Method::ImplicitEuler, 0.0, T_END, DT);
+    let (mut xd, mut u) = (Vec::new(), Vec::new());
+    integrate(
         dae,
-        Method::ImplicitEuler,
-        opts,
-        0.0,
-        &w,
-        Buffers {
-            real: &mut real,
-            pivots: &mut pivots,
+        &schedule,
+        |t, out| reference.derivatives(t, out),
+        |it, _| {
+            let s = it.state();
+            xd.push([s[0], s[1], s[2], s[3]]);
+            u.push(s[4]);
         },
     )
     .map_err(|e| e.to_string())?;
-    let (mut xd, mut u) = (vec![[w[0], w[1], w[2], w[3]]], vec![w[4]]);
-    for _ in 0..(T_END / DT).round() as usize {
-        it.step_with(DT, |t, out| reference.derivatives(t, out))
-            .map_err(|e| e.to_string())?;
-        let s = it.state();
-        xd.push([s[0], s[1], s[2], s[3]]);
-        u.push(s[4]);
-    }
     Ok((xd, u))
 }
 

@@ -36,10 +36,7 @@ use std::time::Instant;
 use chain_analytic::Reference;
 use servo_model::Kind;
 use servo_runtime::tape::TapeDae;
-use servo_runtime::{
-    Buffers, Dae, Integrator, Method, NewtonOptions, Smoothstep, Trajectory,
-    consistent_initial_values,
-};
+use servo_runtime::{Dae, Method, Schedule, Smoothstep, Trajectory, integrate};
 
 /// Issue 8's step and bound.
 const DT: f64 = 0.01;
@@ -123,7 +120,7 @@ fn run(dae: TapeDae, r: &Reference, method: Method, dt: f64) -> Result<Outcome, 
 
 /// [`run`] against any reference input `exact(t)` along `traj`.
 fn run_against(
-    mut dae: TapeDae,
+    dae: TapeDae,
     traj: &Smoothstep,
     exact: &dyn Fn(f64) -> f64,
     method: Method,
@@ -136,35 +133,31 @@ fn run_against(
     let u = (0..n)
         .find(|&i| dae.unknown_name(i) == "F")
         .ok_or("no unknown named F")?;
-    let traj = *traj;
-    let mut real = vec![0.0; Buffers::real_len(n, kn)];
-    let mut piv = vec![0; Buffers::pivots_len(n)];
-    let mut k0 = vec![0.0; kn];
-    traj.derivatives(0.0, &mut k0);
-    let mut w = vec![0.0; n];
-    let opts = NewtonOptions::default();
-    let mut bufs = Buffers {
-        real: &mut real,
-        pivots: &mut piv,
-    };
-    consistent_initial_values(&mut dae, 0.0, &k0, &mut w, &mut bufs, opts)
-        .map_err(|e| format!("initial values: {e}"))?;
-    let f0 = exact(0.0);
-    let mut e_abs = (w[u] - f0).abs();
-    let mut f_max = f0.abs();
-    let mut it = Integrator::new(dae, method, opts, 0.0, &w, bufs).map_err(|e| e.to_string())?;
-    let steps = (T_END / dt).round() as usize;
-    for i in 1..=steps {
-        it.step_with(dt, |t, out| traj.derivatives(t, out))
-            .map_err(|e| e.to_string())?;
-        let fe = exact(i as f64 * dt);
-        let err = (it.state()[u] - fe).abs();
-        if !err.is_finite() {
-            return Err(format!("non-finite F at step {i}"));
-        }
-        e_abs = e_abs.max(err);
-        f_max = f_max.max(fe.abs());
+    let schedule = Schedule::until(method, 0.0, T_END, dt);
+    // max |F − exact| and max |exact| over the initial values and every step.
+    let (mut e_abs, mut f_max, mut non_finite) = (0.0f64, 0.0f64, None);
+    let solved = integrate(
+        dae,
+        &schedule,
+        |t, out| traj.derivatives(t, out),
+        |it, _| {
+            let fe = exact(schedule.time(it.steps()));
+            let err = (it.state()[u] - fe).abs();
+            if !err.is_finite() {
+                non_finite.get_or_insert(it.steps());
+            }
+            e_abs = e_abs.max(err);
+            f_max = f_max.max(fe.abs());
+        },
+    );
+    if let Some(i) = non_finite {
+        return Err(format!("non-finite F at step {i}"));
     }
+    solved.map_err(|e| match e.step() {
+        Some(0) => format!("initial values: {e}"),
+        _ => e.to_string(),
+    })?;
+    let steps = schedule.steps;
     Ok(Outcome {
         e_abs,
         f_max,

@@ -45,10 +45,7 @@ use chain_analytic::{
 };
 use servo_model::Kind;
 use servo_runtime::tape::TapeDae;
-use servo_runtime::{
-    Buffers, Dae, Integrator, Method, NewtonOptions, Smoothstep, Trajectory,
-    consistent_initial_values,
-};
+use servo_runtime::{Dae, Method, Schedule, Smoothstep, Trajectory, integrate};
 
 const M: f64 = 1.0;
 const K: f64 = 5.0;
@@ -256,59 +253,46 @@ impl Run {
     }
 }
 
-/// e_max = max_t |F(t) − F_exact(t)| (Eq. 4.20) over the steps t_n = n Δt in (0, 15].
-fn solve(mut dae: Dyn, f: usize, dt: f64) -> Solved {
+/// e_max = max_t |F(t) − F_exact(t)| (Eq. 4.20) over the steps t_n = n Δt in (0, 15], and
+/// κ_∞ of the Newton matrix at the consistent initial values.
+fn solve(f: usize, kind: Kind, dt: f64) -> Solved {
     let traj = Smoothstep::new(0.0, 2.0, 0.0, T_END, 2 * f).unwrap();
     let force = elimination_equal(f, M, K).force;
-    let n = dae.dimension();
+    let dae = boxed(f, kind);
     let kn = dae.known_len();
-    let u = (0..n)
+    let u = (0..dae.dimension())
         .find(|&i| dae.unknown_name(i) == "F")
         .expect("an unknown named F");
-    let mut real = vec![0.0; Buffers::real_len(n, kn)];
-    let mut piv = vec![0; Buffers::pivots_len(n)];
+    let schedule = Schedule::until(Method::ImplicitEuler, 0.0, T_END, dt);
+    let mut d = vec![0.0; 2 * f + 1];
+    let (mut w0, mut worst, mut non_finite) = (Vec::new(), 0.0f64, None);
+    let solved = integrate(
+        dae,
+        &schedule,
+        |t, out| traj.derivatives(t, out),
+        |it, stats| {
+            if stats.is_none() {
+                w0 = it.state().to_vec();
+                return;
+            }
+            traj.derivatives(schedule.time(it.steps()), &mut d);
+            let err = (it.state()[u] - apply(&force, &d, 0)).abs();
+            if !err.is_finite() {
+                non_finite.get_or_insert(it.steps());
+            }
+            worst = worst.max(err);
+        },
+    );
+    let run = match (solved, non_finite) {
+        (Err(e), _) if e.step() == Some(0) => panic!("statics: {e}"),
+        (_, Some(i)) => Run::Failed(format!("non-finite F at step {i}"), worst),
+        (Err(e), None) => Run::Failed(e.to_string(), worst),
+        (Ok(()), None) => Run::Done(worst),
+    };
     let mut k0 = vec![0.0; kn];
     traj.derivatives(0.0, &mut k0);
-    let mut w = vec![0.0; n];
-    let opts = NewtonOptions::default();
-    let mut bufs = Buffers {
-        real: &mut real,
-        pivots: &mut piv,
-    };
-    consistent_initial_values(&mut dae, 0.0, &k0, &mut w, &mut bufs, opts).expect("statics");
-    let kappa = newton_condition(&mut dae, &w, &k0, dt);
-    let run = integrate(dae, f, dt, &w, bufs, &traj, &force, u);
+    let kappa = newton_condition(&mut boxed(f, kind), &w0, &k0, dt);
     Solved { run, kappa }
-}
-
-#[allow(clippy::too_many_arguments)]
-fn integrate(
-    dae: Dyn,
-    f: usize,
-    dt: f64,
-    w: &[f64],
-    bufs: Buffers<'_>,
-    traj: &Smoothstep,
-    force: &[f64],
-    u: usize,
-) -> Run {
-    let opts = NewtonOptions::default();
-    let mut it = Integrator::new(dae, Method::ImplicitEuler, opts, 0.0, w, bufs).unwrap();
-    let steps = (T_END / dt).round() as usize;
-    let mut d = vec![0.0; 2 * f + 1];
-    let mut worst: f64 = 0.0;
-    for i in 1..=steps {
-        if let Err(e) = it.step_with(dt, |t, out| traj.derivatives(t, out)) {
-            return Run::Failed(e.to_string(), worst);
-        }
-        traj.derivatives(i as f64 * dt, &mut d);
-        let err = (it.state()[u] - apply(force, &d, 0)).abs();
-        if !err.is_finite() {
-            return Run::Failed(format!("non-finite F at step {i}"), worst);
-        }
-        worst = worst.max(err);
-    }
-    Run::Done(worst)
 }
 
 /// κ_∞ = ‖A‖_∞ ‖A⁻¹‖_∞ of the row-major n×n `a`, the inverse by Gauss–Jordan elimination with
@@ -401,7 +385,7 @@ fn implicit_euler_convergence_on_the_chain_fig_14() {
             let runs: Vec<Solved> = STEPS
                 .iter()
                 .filter(|&&dt| kind != Kind::Original || dt >= 0.01)
-                .map(|&dt| solve(boxed(f, kind), f, dt))
+                .map(|&dt| solve(f, kind, dt))
                 .collect();
             per_kind.push(runs);
         }

@@ -41,8 +41,8 @@ use std::time::Instant;
 
 use models::{MassOnCarExtended, MassOnCarExtendedForward, MassOnCarExtendedOriginal};
 use servo_runtime::{
-    Buffers, Dae, Integrator, Method, NewtonOptions, Sampled, Smoothstep, Trajectory,
-    consistent_initial_values,
+    Buffers, Dae, Integrator, Method, NewtonOptions, Sampled, Schedule, Smoothstep, Trajectory,
+    integrate,
 };
 
 const T_END: f64 = 20.0;
@@ -224,31 +224,22 @@ fn reference_for(traj: &Smoothstep) -> Vec<([f64; 3], [f64; 3])> {
 
 /// The inverse model by implicit Euler: times, states (rows of the unknowns).
 fn inverse(dt: f64) -> (Vec<f64>, Vec<Vec<f64>>) {
-    let mut dae = model().original();
+    let dae = model().original();
+    assert_eq!(dae.known_len(), 1, "original form: k = [z_d]");
     let traj = trajectory();
-    let n = dae.dimension();
-    let kn = dae.known_len();
-    assert_eq!(kn, 1, "original form: k = [z_d]");
-    let mut real = vec![0.0; Buffers::real_len(n, kn)];
-    let mut piv = vec![0; Buffers::pivots_len(n)];
-    let mut k0 = vec![0.0; kn];
-    traj.derivatives(0.0, &mut k0);
-    let mut w = vec![0.0; n];
-    let opts = NewtonOptions::default(); // at most 10 Newton iterations, as in the seed
-    let mut bufs = Buffers {
-        real: &mut real,
-        pivots: &mut piv,
-    };
-    consistent_initial_values(&mut dae, 0.0, &k0, &mut w, &mut bufs, opts).expect("statics");
-    let mut it = Integrator::new(dae, Method::ImplicitEuler, opts, 0.0, &w, bufs).unwrap();
-    let steps = (T_END / dt).round() as usize;
-    let (mut times, mut states) = (vec![0.0], vec![w.clone()]);
-    for i in 1..=steps {
-        it.step_with(dt, |t, out| traj.derivatives(t, out))
-            .unwrap_or_else(|e| panic!("Δt = {dt}: {e}"));
-        times.push(i as f64 * dt);
-        states.push(it.state().to_vec());
-    }
+    // At most 10 Newton iterations per step (the default), as in the seed.
+    let schedule = Schedule::until(Method::ImplicitEuler, 0.0, T_END, dt);
+    let (mut times, mut states) = (Vec::new(), Vec::new());
+    integrate(
+        dae,
+        &schedule,
+        |t, out| traj.derivatives(t, out),
+        |it, _| {
+            times.push(schedule.time(it.steps()));
+            states.push(it.state().to_vec());
+        },
+    )
+    .unwrap_or_else(|e| panic!("Δt = {dt}: {e}"));
     (times, states)
 }
 
@@ -444,35 +435,29 @@ fn extended_errors(
     traj: &Smoothstep,
     reference: &[([f64; 3], [f64; 3])],
 ) -> [f64; 2] {
-    let mut dae = extended_case_2();
-    let n = dae.dimension();
-    let kn = dae.known_len();
-    let names: Vec<String> = (0..n).map(|i| dae.unknown_name(i).to_owned()).collect();
+    let dae = extended_case_2();
+    let names: Vec<String> = (0..dae.dimension())
+        .map(|i| dae.unknown_name(i).to_owned())
+        .collect();
     let col = |name: &str| names.iter().position(|x| x == name).expect("unknown");
     let cols = [col("s1"), col("s2")];
-    let mut real = vec![0.0; Buffers::real_len(n, kn)];
-    let mut piv = vec![0; Buffers::pivots_len(n)];
-    let mut k0 = vec![0.0; kn];
-    traj.derivatives(0.0, &mut k0);
-    let mut w = vec![0.0; n];
-    let opts = NewtonOptions::default();
-    let mut bufs = Buffers {
-        real: &mut real,
-        pivots: &mut piv,
-    };
-    consistent_initial_values(&mut dae, 0.0, &k0, &mut w, &mut bufs, opts).expect("statics");
-    let mut it = Integrator::new(dae, method, opts, 0.0, &w, bufs).expect("integrator");
-    let steps = (T_END / dt).round() as usize;
+    let schedule = Schedule::until(method, 0.0, T_END, dt);
     let stride = (dt / H_REF).round() as usize;
     let mut err = [0.0f64; 2];
-    for i in 1..=steps {
-        it.step_with(dt, |t, out| traj.derivatives(t, out))
-            .unwrap_or_else(|e| panic!("{method:?}, Δt = {dt}: {e}"));
-        let (eta, _) = reference[i * stride];
-        for j in 0..2 {
-            err[j] = err[j].max((it.state()[cols[j]] - eta[j]).abs());
-        }
-    }
+    integrate(
+        dae,
+        &schedule,
+        |t, out| traj.derivatives(t, out),
+        |it, stats| {
+            if stats.is_some() {
+                let (eta, _) = reference[it.steps() * stride];
+                for j in 0..2 {
+                    err[j] = err[j].max((it.state()[cols[j]] - eta[j]).abs());
+                }
+            }
+        },
+    )
+    .unwrap_or_else(|e| panic!("{method:?}, Δt = {dt}: {e}"));
     err
 }
 

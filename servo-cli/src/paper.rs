@@ -10,10 +10,7 @@ use std::time::Instant;
 
 use servo_cas::{ExprId, Symbol};
 use servo_model::{Kind, Model};
-use servo_runtime::{
-    Buffers, Dae, Integrator, Method, NewtonOptions, Smoothstep, Trajectory,
-    consistent_initial_values,
-};
+use servo_runtime::{Dae, Method, Schedule, Smoothstep, Trajectory};
 
 use crate::plot::{Panel, Style, write_loglog_styled, write_svg, write_xy_svg};
 
@@ -173,62 +170,38 @@ fn solve(
     condition: bool,
 ) -> Result<Solution, String> {
     let form = servo_model::formulate(m, kind).map_err(|e| e.to_string())?;
-    let mut dae = servo_model::tape::build(m, &form, ov).map_err(|e| e.to_string())?;
+    let dae = servo_model::tape::build(m, &form, ov).map_err(|e| e.to_string())?;
     let names = m.names(&form.unknowns);
     let n = dae.dimension();
-    let kn = dae.known_len();
-    let mut real = vec![0.0; Buffers::real_len(n, kn)];
-    let mut piv = vec![0; Buffers::pivots_len(n)];
-    let mut k = vec![0.0; kn];
-    traj.derivatives(0.0, &mut k);
-    let mut w = vec![0.0; n];
-    let opts = NewtonOptions::default();
-    consistent_initial_values(
-        &mut dae,
-        0.0,
-        &k,
-        &mut w,
-        &mut Buffers {
-            real: &mut real,
-            pivots: &mut piv,
-        },
-        opts,
-    )
-    .map_err(|e| e.to_string())?;
+    let schedule = Schedule::until(method, 0.0, t_end, dt);
     let mut sol = Solution {
         names,
-        rows: vec![(0.0, w.clone())],
+        rows: Vec::new(),
         kappa_max: 0.0,
         failed: None,
     };
-    let mut it = Integrator::new(
-        dae,
-        method,
-        opts,
-        0.0,
-        &w,
-        Buffers {
-            real: &mut real,
-            pivots: &mut piv,
-        },
-    )
-    .map_err(|e| e.to_string())?;
-    let steps = (t_end / dt).round() as usize;
     let mut j = vec![0.0; n * n];
-    for i in 1..=steps {
-        if let Err(e) = it.step_with(dt, |t, out| traj.derivatives(t, out)) {
-            sol.failed = Some(e.to_string());
-            break;
-        }
-        if condition && it.newton_matrix(&mut j) {
-            let mm = nalgebra::DMatrix::from_row_slice(n, n, &j);
-            let sv = mm.singular_values();
-            let (a, b) = sv
-                .iter()
-                .fold((0.0f64, f64::INFINITY), |(a, b), v| (a.max(*v), b.min(*v)));
-            sol.kappa_max = sol.kappa_max.max(a / b);
-        }
-        sol.rows.push((i as f64 * dt, it.state().to_vec()));
+    let solved = servo_runtime::integrate(
+        dae,
+        &schedule,
+        |t, out| traj.derivatives(t, out),
+        |it, stats| {
+            if stats.is_some() && condition && it.newton_matrix(&mut j) {
+                let sv = nalgebra::DMatrix::from_row_slice(n, n, &j).singular_values();
+                let (a, b) = sv
+                    .iter()
+                    .fold((0.0f64, f64::INFINITY), |(a, b), v| (a.max(*v), b.min(*v)));
+                sol.kappa_max = sol.kappa_max.max(a / b);
+            }
+            sol.rows
+                .push((schedule.time(it.steps()), it.state().to_vec()));
+        },
+    );
+    match solved {
+        Ok(()) => {}
+        // The seed's "unstable": a step failed; the rows before it are kept.
+        Err(e) if e.step().is_some_and(|i| i > 0) => sol.failed = Some(e.to_string()),
+        Err(e) => return Err(e.to_string()),
     }
     Ok(sol)
 }

@@ -7,10 +7,7 @@ use std::path::PathBuf;
 
 use servo_cas::Symbol;
 use servo_model::{Formulation, Kind, Model};
-use servo_runtime::{
-    Buffers, Dae, Integrator, Method, NewtonOptions, Smoothstep, Trajectory,
-    consistent_initial_values,
-};
+use servo_runtime::{Dae, Method, NewtonOptions, Schedule, Smoothstep, Trajectory};
 
 /// Arguments of `servo solve`.
 #[derive(clap::Args)]
@@ -147,115 +144,66 @@ pub fn run(args: &Args) -> Result<(), String> {
             model.name
         )
     })?;
-    let mut dae = servo_model::tape::build(&mut model, &form, &overrides)
+    let dae = servo_model::tape::build(&mut model, &form, &overrides)
         .map_err(|e| format!("error: {e}"))?;
     let table = Table::new(&mut model, &form, &overrides);
-    let n = dae.dimension();
-    let mut real = vec![0.0; Buffers::real_len(n, dae.known_len())];
-    let mut pivots = vec![0; Buffers::pivots_len(n)];
     let options = NewtonOptions {
         max_iterations: args.newton_max_iter.max(1),
         tolerance: args.newton_tol,
     };
+    let schedule = Schedule::until(method, t0, t_end, args.dt).with_options(options);
+    let steps = schedule.steps;
+    let orders = &form.reference_orders;
+    let n = dae.dimension();
     let mut k = vec![0.0; dae.known_len()];
-    known(&trajectories, &form.reference_orders, t0, &mut k);
-    let mut w = vec![0.0; n];
+    let mut newton_matrix = vec![0.0; n * n];
     let mut csv = table.header(args.condition);
-    // Newton from w = 0 first; where the Jacobian is singular there (a crane's rope of
-    // length 0), from all ones and then from a fixed pseudo-random point. The first error
-    // is the one reported.
-    let mut init = Err(servo_runtime::SolveError::BadArgument("no guess tried"));
-    let mut first_error = None;
-    for guess in 0..3 {
-        for (i, x) in w.iter_mut().enumerate() {
-            *x = match guess {
-                0 => 0.0,
-                1 => 1.0,
-                _ => 0.5 + ((i as u64).wrapping_mul(2_654_435_761) % 1000) as f64 / 1000.0,
-            };
-        }
-        init = consistent_initial_values(
-            &mut dae,
-            t0,
-            &k,
-            &mut w,
-            &mut Buffers {
-                real: &mut real,
-                pivots: &mut pivots,
-            },
-            options,
-        );
-        match &init {
-            Ok(_) => break,
-            Err(e) => {
-                first_error.get_or_insert(*e);
-            }
-        }
-    }
-    if let (Err(_), Some(e)) = (&init, first_error) {
-        finish(args, &csv)?;
-        return Err(format!(
-            "error: consistent initial values (static equilibrium at z_d(t0)) failed: {e}"
-        ));
-    }
-    table.row(
-        &mut csv,
-        t0,
-        &w,
-        &k,
-        0,
-        0.0,
-        args.condition.then_some(f64::NAN),
-    );
-    let mut integrator = Integrator::new(
-        dae,
-        method,
-        options,
-        t0,
-        &w,
-        Buffers {
-            real: &mut real,
-            pivots: &mut pivots,
-        },
-    )
-    .map_err(|e| format!("error: {e}"))?;
-    let steps = ((t_end - t0) / args.dt).round() as usize;
     let (mut worst, mut most_iterations) = (0.0f64, 0);
-    for i in 1..=steps {
-        let t = t0 + i as f64 * args.dt;
-        let orders = &form.reference_orders;
-        let stepped =
-            integrator.step_with(args.dt, |tk, out| known(&trajectories, orders, tk, out));
-        known(&trajectories, &form.reference_orders, t, &mut k);
-        match stepped {
-            Ok(stats) => {
-                worst = worst.max(stats.residual_norm);
-                most_iterations = most_iterations.max(stats.iterations);
-                let kappa = args.condition.then(|| {
-                    let mut j = vec![0.0; n * n];
-                    if integrator.newton_matrix(&mut j) {
-                        condition_number(&j, n)
-                    } else {
-                        f64::NAN
-                    }
-                });
-                table.row(
-                    &mut csv,
-                    t,
-                    integrator.state(),
-                    &k,
-                    stats.iterations,
-                    stats.residual_norm,
-                    kappa,
-                );
-            }
-            Err(e) => {
-                finish(args, &csv)?;
-                return Err(format!(
-                    "error: the solve failed at step {i} of {steps}: {e}; the {i} rows before it were written"
-                ));
-            }
-        }
+    let solved = servo_runtime::integrate(
+        dae,
+        &schedule,
+        |t, out| known(&trajectories, orders, t, out),
+        |integrator, stats| {
+            // Rows at t0 + i·dt exactly (the integrator's clock sums the steps).
+            let t = schedule.time(integrator.steps());
+            known(&trajectories, orders, t, &mut k);
+            let (iterations, residual, kappa) = match stats {
+                None => (0, 0.0, args.condition.then_some(f64::NAN)),
+                Some(stats) => {
+                    worst = worst.max(stats.residual_norm);
+                    most_iterations = most_iterations.max(stats.iterations);
+                    let kappa = args.condition.then(|| {
+                        if integrator.newton_matrix(&mut newton_matrix) {
+                            condition_number(&newton_matrix, n)
+                        } else {
+                            f64::NAN
+                        }
+                    });
+                    (stats.iterations, stats.residual_norm, kappa)
+                }
+            };
+            table.row(
+                &mut csv,
+                t,
+                integrator.state(),
+                &k,
+                iterations,
+                residual,
+                kappa,
+            );
+        },
+    );
+    if let Err(e) = solved {
+        finish(args, &csv)?;
+        return Err(match e.step() {
+            Some(0) => format!(
+                "error: consistent initial values (static equilibrium at z_d(t0)) failed: {e}"
+            ),
+            Some(i) => format!(
+                "error: the solve failed at step {i} of {steps}: {e}; the {i} rows before it were written"
+            ),
+            None => format!("error: {e}"),
+        });
     }
     finish(args, &csv)?;
     if let Some(path) = &args.plot {

@@ -154,6 +154,18 @@ pub enum SolveError {
     BadArgument(&'static str),
 }
 
+impl SolveError {
+    /// The step it happened in (0: the initialization); `None` for a bad argument.
+    pub fn step(&self) -> Option<usize> {
+        match *self {
+            SolveError::NoConvergence { step, .. }
+            | SolveError::Singular { step, .. }
+            | SolveError::NonFinite { step, .. } => Some(step),
+            SolveError::BadArgument(_) => None,
+        }
+    }
+}
+
 impl core::fmt::Display for SolveError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {

@@ -1,10 +1,12 @@
 //! servo-runtime: the real-time side of servo.
 //!
-//! Today it defines the contract every compiled model implements, [`Dae`] (generated code
-//! through `servo_model!`, and the run-time tape of the CLI), and re-exports the math the
-//! generated code calls ([`math`]), so that generated code names only `servo_runtime::…`
-//! paths. The integrators (Newton, implicit Euler, BDF, Radau IIA), consistent
-//! initialization, trajectories and diagnostics arrive with issue 5.
+//! It defines the contract every compiled model implements, [`Dae`] (generated code through
+//! `servo_model!`, and the run-time tape of the CLI), the fixed-step integrators over it
+//! ([`Integrator`]: implicit Euler, linear implicit Euler, BDF 2–5, Radau IIA, with Newton and
+//! caller-owned buffers, no allocation in a step), consistent initial values, trajectories,
+//! and the math the generated code calls ([`math`]), so that generated code names only
+//! `servo_runtime::…` paths. `no_std` without the default `std` feature; with it, the tape
+//! ([`tape`]) and the one-call solve [`integrate`] over a [`Schedule`].
 #![cfg_attr(not(feature = "std"), no_std)]
 
 pub mod analysis;
@@ -12,6 +14,8 @@ pub mod dae;
 pub mod integrator;
 pub mod linalg;
 pub mod math;
+#[cfg(feature = "std")]
+pub mod run;
 pub mod sampled;
 #[cfg(feature = "std")]
 pub mod tape;
@@ -23,5 +27,7 @@ pub use integrator::{
     Buffers, Integrator, Method, NewtonOptions, SolveError, StepStats, consistent_initial_values,
 };
 pub use linalg::SparsePlan;
+#[cfg(feature = "std")]
+pub use run::{Schedule, integrate};
 pub use sampled::Sampled;
 pub use trajectory::{Smoothstep, Trajectory, TrajectoryError};
