@@ -1,25 +1,8 @@
 //! `servo analyze` end to end: the JSON keys of DESIGN.md, the report, and clear errors.
 
-use std::process::Command;
+mod support;
 
-fn servo(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_servo"))
-        .args(args)
-        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
-        .output()
-        .expect("run servo");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn json(args: &[&str]) -> serde_json::Value {
-    let (ok, stdout, stderr) = servo(args);
-    assert!(ok, "servo {args:?} failed: {stderr}");
-    serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("not JSON ({e}): {stdout}"))
-}
+use support::{json, scratch, servo};
 
 /// DESIGN.md's example: the mass-on-car at its defaults (alpha = 0, d = 0) is tangential,
 /// flat, index 5 (seed Table 1, case 3).
@@ -131,8 +114,7 @@ fn bad_invocations_fail_clearly() {
 /// Model errors are rendered with file:line:column and a caret.
 #[test]
 fn model_errors_point_at_the_token() {
-    let dir = std::env::temp_dir().join(format!("servo-cli-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch("model-errors");
     let file = dir.join("bad.servo");
     std::fs::write(&file, "model Bad {\n    coordinates { x }\n    inputs { F }\n    kinetic_energy = m/2*der(x)^2;\n    generalized_forces { x = F }\n    outputs { z = x }\n}\n").unwrap();
     let (ok, _, err) = servo(&["analyze", file.to_str().unwrap()]);

@@ -3,31 +3,12 @@
 //! anything. The model is `models/mass_on_car_lever.servo`, whose zeros are derived by hand
 //! in its doc comment: the roots of (1 − c) m2 s² + d s + k.
 
-use std::path::PathBuf;
-use std::process::Command;
+mod support;
 
 use serde_json::Value;
+use support::{json, scratch, servo};
 
 const LEVER: &str = "models/mass_on_car_lever.servo";
-
-fn servo(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_servo"))
-        .args(args)
-        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
-        .output()
-        .expect("run servo");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn json(args: &[&str]) -> Value {
-    let (ok, stdout, stderr) = servo(args);
-    assert!(ok, "servo {args:?} failed: {stderr}");
-    serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("not JSON ({e}): {stdout}"))
-}
 
 fn pairs(v: &Value) -> Vec<[f64; 2]> {
     v.as_array()
@@ -62,13 +43,6 @@ fn assert_zeros(what: &str, got: &[[f64; 2]], expected: &[[f64; 2]]) {
             "{what}: zeros {got:?}, by hand {expected:?}"
         );
     }
-}
-
-/// A scratch directory for output files that must not appear.
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("servo-nmp-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
 }
 
 /// At the defaults (m1 = m2 = 1, k = 5, d = 4, c = 2) the zero polynomial is

@@ -1,17 +1,16 @@
 //! `servo paper`: the report's tables hold the seed's values (Tables 1 and 4, Sect. 4.4, the
 //! f = 4 chain near 0.06 N) and every figure is written as SVG.
 
-use std::process::Command;
+mod support;
+
+use support::{scratch_path, servo};
 
 #[test]
 fn paper_writes_the_report_and_the_figures() {
-    let dir = std::env::temp_dir().join(format!("servo-paper-test-{}", std::process::id()));
-    let out = Command::new(env!("CARGO_BIN_EXE_servo"))
-        .args(["paper", "--out", dir.to_str().unwrap()])
-        .output()
-        .expect("run servo paper");
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
+    // Not created beforehand: `servo paper` creates its output directory itself.
+    let dir = scratch_path("paper");
+    let (ok, _, stderr) = servo(&["paper", "--out", dir.to_str().unwrap()]);
+    assert!(ok, "{stderr}");
     assert!(stderr.contains("[9/9]"), "progress is shown: {stderr}");
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
     // Table 1 (seed): r, index, internal dynamics per case.

@@ -1,19 +1,8 @@
 //! `servo solve` end to end: DESIGN.md's CSV, the seed's analytic inverse, and failures.
 
-use std::process::Command;
+mod support;
 
-fn servo(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_servo"))
-        .args(args)
-        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
-        .output()
-        .expect("run servo");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+use support::{scratch, servo};
 
 fn rows(csv: &str) -> (Vec<String>, Vec<Vec<f64>>) {
     let mut lines = csv.lines();
@@ -99,8 +88,7 @@ fn csv_columns_and_first_order_accuracy() {
 
 #[test]
 fn failures_are_clear_and_keep_the_rows() {
-    let dir = std::env::temp_dir().join(format!("servo-solve-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch("failures");
     // The input loses its grip at x = 1 (B = 1 - x): the Newton matrix becomes singular there.
     let model = dir.join("grip.servo");
     std::fs::write(
@@ -222,8 +210,7 @@ fn failures_are_clear_and_keep_the_rows() {
 /// `servo simulate` on its CSV).
 #[test]
 fn verification_by_forward_simulation() {
-    let dir = std::env::temp_dir().join(format!("servo-verify-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch("verify");
     let run = dir.join("run.csv");
     let sim = dir.join("sim.csv");
     let (ok, _, err) = servo(&[
@@ -306,8 +293,7 @@ fn condition_numbers_follow_fig_15() {
 /// `--plot` writes an SVG with the panels' titles and axis labels, for solve and simulate.
 #[test]
 fn plots_are_svg() {
-    let dir = std::env::temp_dir().join(format!("servo-plot-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch("plot");
     let (run, svg, sim_svg) = (
         dir.join("run.csv"),
         dir.join("run.svg"),

@@ -1,0 +1,48 @@
+//! Helpers shared by the `servo` CLI integration tests (`mod support;` in each test file).
+
+// Every test file compiles its own copy of this module and uses only some of the helpers.
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+use std::process::Command;
+
+/// Runs the built `servo` binary from the workspace root (so `models/…` paths resolve) and
+/// returns (success, stdout, stderr).
+pub fn servo(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_servo"))
+        .args(args)
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+        .output()
+        .expect("run servo");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// Runs `servo` with `args`, asserts that it succeeds, and parses its stdout as JSON.
+pub fn json(args: &[&str]) -> serde_json::Value {
+    let (ok, stdout, stderr) = servo(args);
+    assert!(ok, "servo {args:?} failed: {stderr}");
+    serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("not JSON ({e}): {stdout}"))
+}
+
+/// A per-test path under the temp directory, unique to this test binary, `name` and process,
+/// removed if a stale one exists but not created (for commands that create it themselves).
+pub fn scratch_path(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!(
+        "servo-{}-{name}-{}",
+        env!("CARGO_CRATE_NAME"),
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+/// A fresh, empty scratch directory of its own per test (see [`scratch_path`]).
+pub fn scratch(name: &str) -> PathBuf {
+    let dir = scratch_path(name);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
