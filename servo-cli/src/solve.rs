@@ -206,11 +206,16 @@ pub fn run(args: &Args) -> Result<(), String> {
         });
     }
     finish(args, &csv)?;
-    if let Some(path) = &args.plot {
-        plot_solution(path, &model, &csv, &trajectories)?;
-    }
-    if !args.no_verify {
-        verify(&mut model, &overrides, &csv, &trajectories)?;
+    if args.plot.is_some() || !args.no_verify {
+        // Plot and verify what was written, read back as `servo simulate` reads it: the check
+        // then covers the printed precision too, not only the solver's values.
+        let table = crate::simulate::Csv::parse(&csv, "the solution")?;
+        if let Some(path) = &args.plot {
+            plot_solution(path, &model, &table, &trajectories)?;
+        }
+        if !args.no_verify {
+            verify(&mut model, &overrides, &table, &trajectories)?;
+        }
     }
     eprintln!(
         "{} / {}: {steps} steps of {} with dt = {}; largest constraint residual {worst:.3e}; at most {most_iterations} Newton iterations per step",
@@ -478,11 +483,10 @@ fn number(v: f64) -> String {
 fn verify(
     model: &mut Model,
     overrides: &HashMap<Symbol, servo_cas::ExprId>,
-    csv: &str,
+    table: &crate::simulate::Csv,
     trajectories: &[Smoothstep],
 ) -> Result<(), String> {
-    let table = crate::simulate::Csv::parse(csv, "the solution")?;
-    let (sim, error) = crate::forward::simulate_table(model, overrides, &table, "the solution", 4)?;
+    let (sim, error) = crate::forward::simulate_table(model, overrides, table, "the solution", 4)?;
     let mut worst: f64 = 0.0;
     let mut zd = [0.0];
     for (tk, _, z) in &sim.rows {
@@ -517,11 +521,10 @@ fn condition_number(j: &[f64], n: usize) -> f64 {
 fn plot_solution(
     path: &std::path::Path,
     model: &Model,
-    csv: &str,
+    table: &crate::simulate::Csv,
     trajectories: &[Smoothstep],
 ) -> Result<(), String> {
     use crate::plot::Panel;
-    let table = crate::simulate::Csv::parse(csv, "the solution")?;
     let t = table.column("t").unwrap_or(0);
     let series = |names: &[String]| -> Vec<(String, Vec<(f64, f64)>)> {
         names
