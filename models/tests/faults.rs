@@ -16,7 +16,7 @@ use std::collections::HashMap;
 use servo_model::{Kind, Model};
 use servo_runtime::tape::TapeDae;
 use servo_runtime::{
-    Buffers, Dae, Integrator, Method, NewtonOptions, Smoothstep, SolveError, Trajectory,
+    Buffers, Dae, Integrator, Method, NewtonOptions, Smoothstep, SolveError, StepStats, Trajectory,
     consistent_initial_values,
 };
 
@@ -52,49 +52,85 @@ fn known(tr: &[Smoothstep], orders: &[usize], t: f64, k: &mut [f64]) {
     }
 }
 
+/// Owned buffers and a start state.
 struct Run {
     real: Vec<f64>,
     pivots: Vec<usize>,
     w0: Vec<f64>,
 }
 
-/// Buffers and consistent initial values at t = 0.
-fn start(dae: &mut TapeDae, k0: &[f64]) -> Result<Run, SolveError> {
-    let n = dae.dimension();
-    let mut real = vec![0.0; Buffers::real_len(n, dae.known_len())];
-    let mut pivots = vec![0; Buffers::pivots_len(n)];
-    let mut w0 = vec![0.0; n];
+impl Run {
+    /// Buffers for `dae`, starting from `w0` as given.
+    fn at(dae: &TapeDae, w0: Vec<f64>) -> Run {
+        let n = dae.dimension();
+        Run {
+            real: vec![0.0; Buffers::real_len(n, dae.known_len())],
+            pivots: vec![0; Buffers::pivots_len(n)],
+            w0,
+        }
+    }
+
+    /// Implicit Euler from `w0` at t = 0.
+    fn integrator<D: Dae>(&mut self, dae: D, options: NewtonOptions) -> Integrator<'_, D> {
+        Integrator::new(
+            dae,
+            Method::ImplicitEuler,
+            options,
+            0.0,
+            &self.w0,
+            Buffers {
+                real: &mut self.real,
+                pivots: &mut self.pivots,
+            },
+        )
+        .expect("buffers and method fit")
+    }
+}
+
+/// Buffers and consistent initial values at t = 0, Newton from `w = guess` everywhere.
+fn start(dae: &mut TapeDae, k0: &[f64], guess: f64) -> Result<Run, SolveError> {
+    let mut run = Run::at(dae, vec![guess; dae.dimension()]);
     consistent_initial_values(
         dae,
         0.0,
         k0,
-        &mut w0,
+        &mut run.w0,
         &mut Buffers {
-            real: &mut real,
-            pivots: &mut pivots,
+            real: &mut run.real,
+            pivots: &mut run.pivots,
         },
         NewtonOptions::default(),
     )?;
-    Ok(Run { real, pivots, w0 })
+    Ok(run)
 }
 
-/// Take `step` and assert that on error it left the integrator where it was; the error.
-fn failing_step<D: Dae>(it: &mut Integrator<'_, D>, dt: f64, k: &[f64]) -> SolveError {
+/// Take `step`; if it fails, assert that it left the integrator where it was.
+fn checked_step<D: Dae>(
+    it: &mut Integrator<'_, D>,
+    dt: f64,
+    k: &[f64],
+) -> Result<StepStats, SolveError> {
     let (state, t, steps) = (it.state().to_vec(), it.time(), it.steps());
-    let e = it.step(dt, k).expect_err("the step must fail");
-    assert_eq!(
-        it.state(),
-        &state[..],
-        "state changed by a failed step ({e})"
-    );
-    assert_eq!(it.time(), t, "time changed by a failed step ({e})");
-    assert_eq!(
-        it.steps(),
-        steps,
-        "step count changed by a failed step ({e})"
-    );
-    // And the integrator is still usable: the error is not sticky in its buffers.
-    e
+    let r = it.step(dt, k);
+    if let Err(e) = &r {
+        assert_eq!(
+            it.state(),
+            &state[..],
+            "state changed by a failed step ({e})"
+        );
+        assert_eq!(it.time(), t, "time changed by a failed step ({e})");
+        assert_eq!(
+            it.steps(),
+            steps,
+            "step count changed by a failed step ({e})"
+        );
+    }
+    r
+}
+
+/// A step that must fail (and leave the integrator where it was): its error.
+fn failing_step<D: Dae>(it: &mut Integrator<'_, D>, dt: f64, k: &[f64]) -> SolveError {
+    checked_step(it, dt, k).expect_err("the step must fail")
 }
 
 fn parameter_index(m: &Model, name: &str) -> usize {
@@ -113,21 +149,10 @@ fn poisoned_parameter(value: f64) -> (SolveError, usize, f64) {
     let tr = [Smoothstep::new(0.0, 1.0, 0.0, 1.0, 4).unwrap()];
     let mut k = vec![0.0; dae.known_len()];
     known(&tr, &orders, 0.0, &mut k);
-    let mut run = start(&mut dae, &k).expect("initial values");
+    let mut run = start(&mut dae, &k, 0.0).expect("initial values");
     let p = parameter_index(&m, "m2");
     let parameters = m.parameters.len();
-    let mut it = Integrator::new(
-        dae,
-        Method::ImplicitEuler,
-        NewtonOptions::default(),
-        0.0,
-        &run.w0,
-        Buffers {
-            real: &mut run.real,
-            pivots: &mut run.pivots,
-        },
-    )
-    .unwrap();
+    let mut it = run.integrator(dae, NewtonOptions::default());
     let dt = 0.01;
     for i in 1..=5 {
         known(&tr, &orders, i as f64 * dt, &mut k);
@@ -192,19 +217,8 @@ fn nan_in_the_reference_is_non_finite_and_the_integrator_recovers() {
     let tr = [Smoothstep::new(0.0, 1.0, 0.0, 1.0, 4).unwrap()];
     let mut k = vec![0.0; dae.known_len()];
     known(&tr, &orders, 0.0, &mut k);
-    let mut run = start(&mut dae, &k).unwrap();
-    let mut it = Integrator::new(
-        dae,
-        Method::ImplicitEuler,
-        NewtonOptions::default(),
-        0.0,
-        &run.w0,
-        Buffers {
-            real: &mut run.real,
-            pivots: &mut run.pivots,
-        },
-    )
-    .unwrap();
+    let mut run = start(&mut dae, &k, 0.0).unwrap();
+    let mut it = run.integrator(dae, NewtonOptions::default());
     let dt = 0.01;
     for i in 1..=3 {
         known(&tr, &orders, i as f64 * dt, &mut k);
@@ -230,7 +244,7 @@ fn nan_reference_at_the_initialization_is_non_finite_at_step_0() {
     let mut m = file("mass_on_car.servo");
     let mut dae = tape(&mut m, Kind::Original, &[]);
     let k = vec![f64::NAN; dae.known_len()];
-    let e = start(&mut dae, &k).err().expect("NaN reference");
+    let e = start(&mut dae, &k, 0.0).err().expect("NaN reference");
     assert!(matches!(e, SolveError::NonFinite { step: 0, .. }), "{e}");
 }
 
@@ -250,24 +264,11 @@ fn a_zero_mass_is_a_singular_mass_matrix() {
     let mut dae = tape(&mut m, Kind::Forward, &[("m1", 0), ("m2", 0)]);
     let k = vec![0.0; dae.known_len()];
     let n = dae.dimension();
-    let e = start(&mut dae, &k).err().expect("M = 0");
+    let e = start(&mut dae, &k, 0.0).err().expect("M = 0");
     assert!(matches!(e, SolveError::Singular { step: 0, .. }), "{e}");
     // ... and in a step (from the rest state).
-    let mut real = vec![0.0; Buffers::real_len(n, dae.known_len())];
-    let mut pivots = vec![0; Buffers::pivots_len(n)];
-    let w0 = vec![0.0; n];
-    let mut it = Integrator::new(
-        dae,
-        Method::ImplicitEuler,
-        NewtonOptions::default(),
-        0.0,
-        &w0,
-        Buffers {
-            real: &mut real,
-            pivots: &mut pivots,
-        },
-    )
-    .unwrap();
+    let mut run = Run::at(&dae, vec![0.0; n]);
+    let mut it = run.integrator(dae, NewtonOptions::default());
     let e = failing_step(&mut it, 0.01, &k);
     assert!(
         matches!(e, SolveError::Singular { step: 1, column, .. } if column < n),
@@ -276,9 +277,9 @@ fn a_zero_mass_is_a_singular_mass_matrix() {
 }
 
 /// The crane (nonlinear: the rope) from its static equilibrium under the load at (0, −1),
-/// with the load asked to jump by `jump` metres horizontally within one step of `dt`.
-/// The step's result, and whether the integrator stayed put if it failed.
-fn crane_jump(jump: f64, dt: f64, options: NewtonOptions) -> (Result<(), SolveError>, bool) {
+/// with the load asked to jump by `jump` metres horizontally within one step of `dt`: the
+/// step's result (a failed step is checked to leave the integrator where it was).
+fn crane_jump(jump: f64, dt: f64, options: NewtonOptions) -> Result<StepStats, SolveError> {
     let mut m = file("crane.servo");
     let mut dae = tape(&mut m, Kind::Original, &[]);
     let orders = dae.reference_orders.clone();
@@ -288,40 +289,11 @@ fn crane_jump(jump: f64, dt: f64, options: NewtonOptions) -> (Result<(), SolveEr
     ];
     let mut k = vec![0.0; dae.known_len()];
     known(&tr, &orders, 0.0, &mut k);
-    let n = dae.dimension();
-    let mut real = vec![0.0; Buffers::real_len(n, dae.known_len())];
-    let mut pivots = vec![0; Buffers::pivots_len(n)];
     // Newton from all ones (w = 0 is a rope of length 0, where the Jacobian is singular).
-    let mut w0 = vec![1.0; n];
-    consistent_initial_values(
-        &mut dae,
-        0.0,
-        &k,
-        &mut w0,
-        &mut Buffers {
-            real: &mut real,
-            pivots: &mut pivots,
-        },
-        NewtonOptions::default(),
-    )
-    .expect("initial values");
-    let mut it = Integrator::new(
-        dae,
-        Method::ImplicitEuler,
-        options,
-        0.0,
-        &w0,
-        Buffers {
-            real: &mut real,
-            pivots: &mut pivots,
-        },
-    )
-    .unwrap();
+    let mut run = start(&mut dae, &k, 1.0).expect("initial values");
+    let mut it = run.integrator(dae, options);
     known(&tr, &orders, dt, &mut k);
-    let (state, t, steps) = (it.state().to_vec(), it.time(), it.steps());
-    let r = it.step(dt, &k).map(|_| ());
-    let kept = it.state() == &state[..] && it.time() == t && it.steps() == steps;
-    (r, kept || r.is_ok())
+    checked_step(&mut it, dt, &k)
 }
 
 #[test]
@@ -331,9 +303,7 @@ fn a_reference_the_system_cannot_follow_is_no_convergence() {
     // ~1e3). (Larger jumps or shorter steps meet a singular Newton matrix first, reported
     // as `Singular`; a jump of 0.1 m in 0.01 s is also `NoConvergence`.)
     let options = NewtonOptions::default();
-    let (r, kept) = crane_jump(5.0, 0.05, options);
-    assert!(kept, "a failed step moved the integrator");
-    match r {
+    match crane_jump(5.0, 0.05, options) {
         Err(SolveError::NoConvergence {
             step,
             t,
@@ -348,7 +318,7 @@ fn a_reference_the_system_cannot_follow_is_no_convergence() {
         other => panic!("expected NoConvergence, got {other:?}"),
     }
     // The same system follows a reference it can: 1 mm in 0.01 s.
-    let (r, _) = crane_jump(0.001, 0.01, options);
+    let r = crane_jump(0.001, 0.01, options);
     assert!(r.is_ok(), "{r:?}");
 }
 
@@ -369,32 +339,15 @@ fn the_decoupling_matrix_vanishing_on_the_trajectory_stops_the_solve() {
     let tr = [Smoothstep::new(0.0, std::f64::consts::FRAC_PI_2, 0.0, 1.0, 2).unwrap()];
     let mut k = vec![0.0; dae.known_len()];
     known(&tr, &orders, 0.0, &mut k);
-    let mut run = start(&mut dae, &k).unwrap();
-    let mut it = Integrator::new(
-        dae,
-        Method::ImplicitEuler,
-        NewtonOptions::default(),
-        0.0,
-        &run.w0,
-        Buffers {
-            real: &mut run.real,
-            pivots: &mut run.pivots,
-        },
-    )
-    .unwrap();
+    let mut run = start(&mut dae, &k, 0.0).unwrap();
+    let mut it = run.integrator(dae, NewtonOptions::default());
     let dt = 0.01;
     let mut failure = None;
     for i in 1..=200 {
         known(&tr, &orders, i as f64 * dt, &mut k);
-        let (state, t, steps) = (it.state().to_vec(), it.time(), it.steps());
-        match it.step(dt, &k) {
-            Ok(_) => {}
-            Err(e) => {
-                assert_eq!(it.state(), &state[..]);
-                assert_eq!((it.time(), it.steps()), (t, steps));
-                failure = Some((i, e));
-                break;
-            }
+        if let Err(e) = checked_step(&mut it, dt, &k) {
+            failure = Some((i, e));
+            break;
         }
     }
     let (i, e) = failure.expect("the solve must stop where P vanishes");
