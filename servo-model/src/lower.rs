@@ -328,7 +328,11 @@ impl<'a> Lowerer<'a> {
     }
 
     fn error(&mut self, span: Span, msg: impl Into<String>) {
-        self.diags.push(span, msg);
+        // Past the work budget the derivatives are undefined, and the checks on them (inputs
+        // entering linearly, …) would report follow-on errors: only the budget is reported.
+        if !self.cas.over_budget() {
+            self.diags.push(span, msg);
+        }
     }
 
     fn sections(&self) -> impl Iterator<Item = &'a Section> + 'a {
@@ -377,7 +381,7 @@ impl<'a> Lowerer<'a> {
         self.lower_outputs();
         if let Err(e) = self.cas.check_budget() {
             // Past the budget the derivatives stopped (`Cas::diff`): nothing derived is kept.
-            self.error(self.ast.name.span(), e.to_string());
+            self.diags.push(self.ast.name.span(), e.to_string());
         }
     }
 
@@ -1684,5 +1688,37 @@ impl<'a> Lowerer<'a> {
                 });
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Past the work budget the derivatives stop (`Cas::diff` returns the undefined value),
+    /// so the lowering must fail, at the model's name, with that error alone: not return
+    /// equations with holes, nor report follow-on errors found on them (the undefined
+    /// derivative of the force in `F` read as "enters nonlinearly"). The models used here are
+    /// far from the default budget, so the budget is lowered for the test.
+    #[test]
+    fn an_exhausted_budget_is_an_error_at_the_model_name() {
+        let src = "model Pendulum { parameters { m = 1, l = 2, g = 9.81 } coordinates { phi } \
+                   inputs { F } kinetic_energy = m / 2 * l^2 * der(phi)^2; \
+                   potential_energy = -m * g * l * cos(phi); generalized_forces { phi = F } \
+                   outputs { z = l * sin(phi) } }";
+        let asts = crate::parser::parse_source(src).unwrap();
+        let lower_with = |limit: u64| {
+            let mut l = Lowerer::new(&asts[0]);
+            l.cas.set_work_limit(limit);
+            l.run(&HashMap::new());
+            l.diags
+        };
+        let diags = lower_with(10);
+        assert_eq!(diags.0.len(), 1, "{diags:?}");
+        let d = diags.iter().next().unwrap();
+        assert!(d.message.contains("too large"), "{}", d.message);
+        assert_eq!(d.line_column(), (1, 7), "at `Pendulum`");
+        // The same model within the default budget lowers cleanly.
+        assert!(lower_with(servo_cas::DEFAULT_WORK_LIMIT).is_empty());
     }
 }
