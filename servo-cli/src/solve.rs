@@ -121,9 +121,19 @@ pub fn run(args: &Args) -> Result<(), String> {
                 "warning: the zero dynamics of `{}` was not checked (the analysis failed: {e})",
                 model.name
             );
-            servo_model::relative_degree(&model, &overrides)
-                .ok()
-                .flatten()
+            // The relative degree is the analysis' first step: past the work budget there,
+            // a second try would spend the same budget again for the same error.
+            let swelled = matches!(
+                e,
+                servo_model::AnalysisError::Cas(servo_cas::CasError::TooLarge { .. })
+            );
+            if swelled {
+                None
+            } else {
+                servo_model::relative_degree(&model, &overrides)
+                    .ok()
+                    .flatten()
+            }
         }
     };
     // The input is continuous only if s ≥ r (DESIGN.md, "Trajectories").
