@@ -86,6 +86,11 @@ impl Cas {
         self.work = 0;
     }
 
+    /// The work left before the budget is spent (0 past it).
+    pub(crate) fn work_left(&self) -> u64 {
+        self.work_limit.saturating_sub(self.work)
+    }
+
     /// Count `units` of work.
     #[inline]
     pub(crate) fn charge(&mut self, units: usize) {
@@ -470,6 +475,9 @@ impl Cas {
         let mut zero = false;
         let mut cost = 0usize;
         while let Some(f) = stack.pop() {
+            // One unit per factor flattened, hashed and sorted (`factors` may be products of
+            // thousands of factors), plus the rational arithmetic.
+            cost = cost.saturating_add(1);
             match self.node(f) {
                 Node::Undefined => return f,
                 Node::Num(r) => {
@@ -862,7 +870,7 @@ impl Cas {
 
 /// The work of one rational operation: its length in bits times its length in words (the
 /// binary gcd of the normalization), over 16; 1 for a small constant.
-fn num_cost(r: &Rational) -> usize {
+pub(crate) fn num_cost(r: &Rational) -> usize {
     let bits = r.numer().bits() + r.denom().bits();
     let words = bits / 64 + 1;
     usize::try_from(1 + bits.saturating_mul(words) / 16).unwrap_or(usize::MAX)

@@ -193,6 +193,10 @@ impl Cas {
             }
             let p = m.get(r, c);
             for i in r + 1..m.rows {
+                if self.over_budget() {
+                    // A row of a large matrix is thousands of entries: stop within it.
+                    break;
+                }
                 let f = m.get(i, c);
                 for j in c + 1..m.cols {
                     // Sparse fast path: (p·0 − f·a_rj)/prev is 0 when f or a_rj is.
@@ -233,7 +237,9 @@ impl Cas {
             if e == self.zero() || self.is_zero(e) {
                 continue;
             }
-            let key = (self.as_number(e).is_none(), self.dag_size(&[e]));
+            let size = self.dag_size(&[e]);
+            self.charge(size);
+            let key = (self.as_number(e).is_none(), size);
             if best.as_ref().is_none_or(|(_, k)| key < *k) {
                 best = Some((i, key));
             }

@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 use num_bigint::BigInt;
 use num_traits::{One, ToPrimitive, Zero};
 
-use crate::cas::Cas;
+use crate::cas::{Cas, num_cost};
 use crate::error::CasError;
 use crate::expr::{ExprId, Node, Symbol};
 use crate::number::{self, Rational};
@@ -76,21 +76,27 @@ impl MPoly {
         mins
     }
 
-    /// Exact division in the polynomial ring; `None` if `divisor` does not divide `self`.
-    fn exact_div(&self, divisor: &MPoly) -> Option<MPoly> {
-        let (lead_key, lead_coeff) = divisor.terms.iter().next_back()?;
+    /// Exact division in the polynomial ring; `None` if `divisor` does not divide `self`, or
+    /// after 10⁶ quotient terms or once the work passes `allowance` (the arena's budget
+    /// left): the caller then keeps the plain quotient, which is just as exact.
+    /// Returns the work done as well: one unit per term update plus the size of its
+    /// rational coefficient.
+    fn exact_div(&self, divisor: &MPoly, allowance: u64) -> (Option<MPoly>, u64) {
+        let Some((lead_key, lead_coeff)) = divisor.terms.iter().next_back() else {
+            return (None, 0);
+        };
         let mut rem = self.clone();
         let mut quot = MPoly {
             terms: BTreeMap::new(),
         };
-        let mut steps = 0usize;
+        let (mut work, mut steps) = (0u64, 0usize);
         while let Some((rk, rc)) = rem.terms.iter().next_back() {
             steps += 1;
-            if steps > 1_000_000 {
-                return None;
+            if work > allowance || steps > 1_000_000 {
+                return (None, work);
             }
             if rk.iter().zip(lead_key).any(|(a, b)| a < b) {
-                return None;
+                return (None, work);
             }
             let qk: Vec<i64> = rk.iter().zip(lead_key).map(|(a, b)| a - b).collect();
             let qc = rc / lead_coeff;
@@ -98,6 +104,7 @@ impl MPoly {
                 let key: Vec<i64> = dk.iter().zip(&qk).map(|(a, b)| a + b).collect();
                 let entry = rem.terms.entry(key.clone()).or_insert_with(Rational::zero);
                 *entry -= &qc * dc;
+                work = work.saturating_add(1 + num_cost(entry) as u64);
                 if entry.is_zero() {
                     rem.terms.remove(&key);
                 }
@@ -105,7 +112,7 @@ impl MPoly {
             *quot.terms.entry(qk).or_insert_with(Rational::zero) += qc;
         }
         quot.terms.retain(|_, c| !c.is_zero());
-        Some(quot)
+        (Some(quot), work)
     }
 }
 
@@ -124,6 +131,7 @@ impl Cas {
         let mut poly = MPoly {
             terms: BTreeMap::new(),
         };
+        self.charge(terms.len());
         for t in terms {
             if t == self.zero() {
                 continue;
@@ -206,7 +214,9 @@ impl Cas {
         let len = ks.list.len();
         let sn = pn.normalize(len);
         let sd = pd.normalize(len);
-        match pn.exact_div(&pd) {
+        let (quotient, work) = pn.exact_div(&pd, self.work_left());
+        self.charge(usize::try_from(work).unwrap_or(usize::MAX));
+        match quotient {
             Some(q) => {
                 let shift: Vec<i64> = sn.iter().zip(&sd).map(|(a, b)| a - b).collect();
                 self.write_mpoly(&q, &ks, Some(&shift))

@@ -89,8 +89,14 @@ impl Cas {
         if let Some(&x) = self.simplify_memo.get(&e) {
             return x;
         }
+        if self.over_budget() {
+            // Before the walk below, which alone is linear in the size of `e`.
+            return e;
+        }
+        let order = self.topological_order(&[e]);
+        self.charge(order.len());
         let mut map: HashMap<ExprId, ExprId> = HashMap::new();
-        for n in self.topological_order(&[e]) {
+        for n in order {
             if self.over_budget() {
                 // Out of budget: the caller's `check_budget` reports it; nothing is memoised.
                 return e;

@@ -8,8 +8,10 @@
 //! Prints, per model and stage (analysis, relative degree, each formulation, each tape), the
 //! outcome, the work done when the stage stopped at the budget, the time and the time per
 //! unit of work; then the slowest stage, the slowest model (all its stages) and the range of
-//! nanoseconds per unit over the stages that stopped. RELIABILITY.md quotes these figures
-//! for its time bound per input.
+//! nanoseconds per unit over the stages that stopped. Then what the models of `models/` need:
+//! the smallest budget each stage passes with (found by bisection, the work being
+//! deterministic), and the compile time of a 64-link pendulum, the largest model within the
+//! front end's limits. RELIABILITY.md quotes these figures for its time bound per input.
 
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
@@ -227,4 +229,170 @@ fn main() {
             overshoot * 100.0
         );
     }
+    models_needs();
+}
+
+/// Whether `stage` passes with the budget `limit` on a fresh copy of `model` (the memo tables
+/// of an arena that already ran it would make it cheaper).
+fn passes(model: &Model, limit: u64, stage: &dyn Fn(&mut Model) -> Result<(), String>) -> bool {
+    let mut m = model.clone();
+    m.cas.set_work_limit(limit);
+    m.cas.reset_work();
+    stage(&mut m).is_ok()
+}
+
+/// The smallest budget `stage` passes with, `None` if not even the default.
+fn needed(model: &Model, stage: &dyn Fn(&mut Model) -> Result<(), String>) -> Option<u64> {
+    let (mut lo, mut hi) = (0u64, servo_cas::DEFAULT_WORK_LIMIT);
+    if !passes(model, hi, stage) {
+        return None;
+    }
+    while hi - lo > 1 {
+        let mid = lo + (hi - lo) / 2;
+        if passes(model, mid, stage) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    Some(hi)
+}
+
+/// The stages of one model with what each needs: (stage, budget needed).
+fn needs(model: &Model) -> Vec<(String, Option<u64>)> {
+    let none = HashMap::new();
+    let mut out = vec![
+        (
+            "analyze".to_string(),
+            needed(model, &|m| {
+                servo_model::analyze(m, &HashMap::new())
+                    .map(|_| ())
+                    .map_err(|e| e.to_string())
+            }),
+        ),
+        (
+            "relative_degree".to_string(),
+            needed(model, &|m| {
+                servo_model::relative_degree(m, &HashMap::new())
+                    .map(|_| ())
+                    .map_err(|e| e.to_string())
+            }),
+        ),
+    ];
+    for kind in Kind::ALL {
+        let mut m = model.clone();
+        let Ok(form) = servo_model::formulate(&mut m, kind) else {
+            continue;
+        };
+        out.push((
+            format!("formulate {}", kind.as_str()),
+            needed(model, &|m| {
+                servo_model::formulate(m, kind)
+                    .map(|_| ())
+                    .map_err(|e| e.to_string())
+            }),
+        ));
+        // The tape on the arena that built the formulation, as the CLI does.
+        out.push((
+            format!("tape {}", kind.as_str()),
+            needed(&m, &|m| {
+                servo_model::tape::build(m, &form, &none)
+                    .map(|_| ())
+                    .map_err(|e| e.to_string())
+            }),
+        ));
+    }
+    out
+}
+
+/// The f-link planar pendulum chain (point masses, the first link driven), in the DSL.
+fn pendulum_source(f: usize) -> String {
+    let mut s = format!(
+        "model Pendulum{f} {{\n    parameters {{ m = 1, l = 1, g = 9.81 }}\n    coordinates {{ {} }}\n    inputs {{ u }}\n",
+        (1..=f)
+            .map(|i| format!("th{i}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    for j in 1..=f {
+        let terms = |trig: &str| {
+            (1..=j)
+                .map(|i| format!("l * {trig}(th{i}) * der(th{i})"))
+                .collect::<Vec<_>>()
+                .join(" + ")
+        };
+        s += &format!(
+            "    let vx{j} = {};\n    let vy{j} = {};\n",
+            terms("cos"),
+            terms("sin")
+        );
+    }
+    let kinetic: Vec<String> = (1..=f)
+        .map(|j| format!("m / 2 * (vx{j}^2 + vy{j}^2)"))
+        .collect();
+    let potential: Vec<String> = (1..=f)
+        .map(|j| {
+            let heights: Vec<String> = (1..=j).map(|i| format!("-l * cos(th{i})")).collect();
+            format!("m * g * ({})", heights.join(" + "))
+        })
+        .collect();
+    s += &format!(
+        "    kinetic_energy = {};\n    potential_energy = {};\n    generalized_forces {{ th1 = u }}\n    outputs {{ z = th1 }}\n}}\n",
+        kinetic.join(" + "),
+        potential.join(" + ")
+    );
+    s
+}
+
+fn models_needs() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../models");
+    let mut files: Vec<_> = std::fs::read_dir(dir)
+        .map(|d| {
+            d.filter_map(Result::ok)
+                .map(|e| e.path())
+                .filter(|p| p.extension().is_some_and(|x| x == "servo"))
+                .collect()
+        })
+        .unwrap_or_default();
+    files.sort();
+    println!(
+        "\nthe budget the stages of models/ need (default {}):",
+        servo_cas::DEFAULT_WORK_LIMIT
+    );
+    let mut most = (0u64, String::new());
+    for path in files {
+        let Ok(src) = std::fs::read_to_string(&path) else {
+            continue;
+        };
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let Ok(models) = servo_model::compile_source(&src, &HashMap::new()) else {
+            println!("  {name}: does not compile");
+            continue;
+        };
+        for model in &models {
+            let needs = needs(model);
+            let (stage, n) = needs
+                .iter()
+                .filter_map(|(s, n)| n.map(|n| (s.clone(), n)))
+                .max_by_key(|(_, n)| *n)
+                .unwrap_or_default();
+            println!("  {name}: at most {n} units ({stage})");
+            if n > most.0 {
+                most = (n, format!("{name}, {stage}"));
+            }
+        }
+    }
+    println!("most: {} units ({})", most.0, most.1);
+    let src = pendulum_source(64);
+    let (r, time) = timed(|| servo_model::compile_source(&src, &HashMap::new()));
+    println!(
+        "64-link pendulum: compiled in {time:.2?} ({})",
+        match r {
+            Ok(_) => "ok".to_string(),
+            Err(e) => short(&e),
+        }
+    );
 }

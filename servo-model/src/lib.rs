@@ -31,7 +31,7 @@ pub use analysis::{
 pub use diagnostic::{Diagnostic, Diagnostics};
 pub use emit::{EmitError, codegen_source, emit_model};
 pub use formulation::{Formulation, FormulationError, Kind, available, formulate};
-pub use lower::{compile_source, constant_value, lower};
+pub use lower::{LOWERING_WORK_LIMIT, compile_source, constant_value, lower};
 pub use model::{Form, Model, Output, Parameter};
 pub use parser::{parse_expression, parse_models, parse_source};
 pub use report::text_report;

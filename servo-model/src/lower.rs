@@ -68,6 +68,13 @@ pub fn compile_source(src: &str, consts: &HashMap<String, i64>) -> Result<Vec<Mo
     }
 }
 
+/// The work budget of the lowering (the equations of motion from the energies): five times
+/// a later stage's `servo_cas::DEFAULT_WORK_LIMIT`. Its work grows like a power of the
+/// model's size, which the limits above bound, so the budget only caps the time; the largest
+/// model known within those limits, the 64-link pendulum, needs 2.2·10⁷ units (4.9 s in
+/// release, `examples/budget_cost`).
+pub const LOWERING_WORK_LIMIT: u64 = 5 * servo_cas::DEFAULT_WORK_LIMIT;
+
 /// Lower one model. `consts` overrides `const` sizes by name (`--const f=8`); an override
 /// naming no `const` of the model is an error.
 pub fn lower(ast: &ModelAst, consts: &HashMap<String, i64>) -> Result<Model, Diagnostics> {
@@ -295,6 +302,7 @@ enum LetState {
 impl<'a> Lowerer<'a> {
     fn new(ast: &'a ModelAst) -> Lowerer<'a> {
         let mut cas = Cas::new();
+        cas.set_work_limit(LOWERING_WORK_LIMIT);
         let time = cas.symbol("t");
         Lowerer {
             ast,
@@ -416,7 +424,12 @@ impl<'a> Lowerer<'a> {
                 .unwrap_or_else(|| Matrix::zeros(n, m, zero)),
             constraints: std::mem::take(&mut self.constraints),
             dynamics: std::mem::take(&mut self.dynamics),
-            cas: self.cas,
+            cas: {
+                // The later stages get the default budget each.
+                self.cas.set_work_limit(servo_cas::DEFAULT_WORK_LIMIT);
+                self.cas.reset_work();
+                self.cas
+            },
         }
     }
 

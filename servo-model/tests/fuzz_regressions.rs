@@ -362,9 +362,11 @@ fn analysis_of_states_without_equilibrium_terminates() {
 }
 
 /// The analysis of the single model of `src` at a work budget of `limit` ends in
-/// `CasError::TooLarge` having done at most 1 % more work than the budget: the budget is
-/// checked inside each derivative (`Cas::diff`), not only between two of them. Run on
-/// another thread with a generous wall-clock guard, so a regression fails instead of hanging.
+/// `CasError::TooLarge` at most one CAS operation past the budget. Every loop checks it, and
+/// `Cas::diff` checks it at every node. One operation reads only expressions that earlier,
+/// charged work built, so the work stays below twice the budget. Before the per-node check
+/// it was 5.8 times the budget. Run on another thread with a generous wall-clock guard, so a
+/// regression fails instead of hanging.
 fn stops_at_the_budget(src: &str, consts: &[(&str, i64)], limit: u64) {
     let mut models = compiles(src, consts);
     models[0].cas.set_work_limit(limit);
@@ -377,7 +379,7 @@ fn stops_at_the_budget(src: &str, consts: &[(&str, i64)], limit: u64) {
         Ok(Err(AnalysisError::Cas(CasError::TooLarge { work, limit: l, .. }))) => {
             assert_eq!(l, limit);
             assert!(
-                work <= limit + limit / 100,
+                work < 2 * limit,
                 "{work} units of work at a budget of {limit}"
             );
         }
@@ -390,8 +392,8 @@ fn stops_at_the_budget(src: &str, consts: &[(&str, i64)], limit: u64) {
 /// exponential of a coordinate) and `der(xL) * 2` for `der(xL)^2`: the analysis took 19 s
 /// (release) before the CAS work budget, then 6 s ending in `TooLarge` at 1.5 times the
 /// budget: the eight time derivatives of the outputs in the relative degree swell, and the
-/// budget was checked only between two of them. Now it stops within 1 % of the budget; at
-/// the default budget that is 4–6 s in release on the 2-core CI machine (RELIABILITY.md).
+/// budget was checked only between two of them. Now it stops one operation past the budget
+/// (RELIABILITY.md gives the time this takes at the default budget).
 #[test]
 fn analysis_of_an_exponential_potential_stops_at_the_budget() {
     let src = include_str!("fuzz_regressions/crane_exponential_potential.servo");
@@ -403,7 +405,7 @@ fn analysis_of_an_exponential_potential_stops_at_the_budget() {
 /// the potential: the analysis ran for minutes in `vector_relative_degree` → `Flow::ddt` →
 /// `Cas::diff` on ever larger expressions (twelve time derivatives of the output). With the
 /// budget checked between two derivatives it stopped after 25 s at 5.8 times the budget; now
-/// within 1 % of it (4 s in release at the default budget).
+/// one operation past it (4 s in release at the default budget).
 #[test]
 fn relative_degree_of_non_polynomial_potentials_stops_at_the_budget() {
     for src in [
