@@ -35,11 +35,12 @@ pub use program::{Op, Operand, Program};
 pub use simplify::DEFAULT_EXPAND_LIMIT;
 
 /// The default work budget of a [`Cas`] between two `Cas::reset_work` calls (one unit per
-/// operand of a sum or product built, per rewrite attempted). The compiler resets it at the
-/// start of every analysis, formulation and emission, so this bounds each of them; the
-/// models of `models/` need at most 31 031 units (the crane; measured with f up to 10 for
-/// the chains), the crane in minimal coordinates of servo-model's tests/analysis_mimo.rs
-/// about 2.1 million. Past it the derivation stops with [`CasError::TooLarge`] instead of
-/// running for minutes (about 1 µs per unit in release).
+/// operand or factor handled, per rewrite attempted, per node walked, plus the size of the
+/// rationals computed). The compiler resets it at the start of every analysis, formulation
+/// and tape build, so this bounds each of them. The models of `models/` need at most 51 278
+/// units (the crane's analysis; `cargo run --release -p servo-model --example budget_cost`
+/// bisects every stage). Past the budget the derivation stops with [`CasError::TooLarge`]
+/// instead of running for minutes (164–274 ns per unit in release on the CI machine, so
+/// about 6 s at this budget).
 pub const DEFAULT_WORK_LIMIT: u64 = 20_000_000;
 pub use zero::{RELATIVE_TOLERANCE, SAMPLE_POINTS, ZeroTest};

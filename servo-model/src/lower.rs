@@ -70,9 +70,9 @@ pub fn compile_source(src: &str, consts: &HashMap<String, i64>) -> Result<Vec<Mo
 
 /// The work budget of the lowering (the equations of motion from the energies): five times
 /// a later stage's `servo_cas::DEFAULT_WORK_LIMIT`. Its work grows like a power of the
-/// model's size, which the limits above bound, so the budget only caps the time; the largest
-/// model known within those limits, the 64-link pendulum, needs 2.2·10⁷ units (4.9 s in
-/// release, `examples/budget_cost`).
+/// model's size, which the limits above bound, so this budget only caps the time. The largest
+/// model known within those limits, the 64-link pendulum, needs more than a stage's budget and
+/// lowers in 5.6 s in release (`examples/budget_cost`).
 pub const LOWERING_WORK_LIMIT: u64 = 5 * servo_cas::DEFAULT_WORK_LIMIT;
 
 /// Lower one model. `consts` overrides `const` sizes by name (`--const f=8`); an override

@@ -28,9 +28,10 @@ fn random_valid_models_never_panic() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(200);
     install_panic_hook();
-    // A 400th of the default budget (50 000 units, above the 31 031 the crane needs):
-    // the debug build is tens of times slower, so a swelling model is cut off about as
-    // fast as in release. `available` (every form again) is left to the long run.
+    // A 400th of the default budget (50 000 units; the largest stage of `models/`, the
+    // crane's analysis, needs 51 278): the debug build is tens of times slower, so a
+    // swelling model is cut off about as fast as in release, and the generator's small
+    // models still fit. `available` (every form again) is left to the long run.
     WORK_LIMIT.store(servo_cas::DEFAULT_WORK_LIMIT / 400, Ordering::Relaxed);
     CHECK_AVAILABLE.store(false, Ordering::Relaxed);
     let mut rng = Rng::new(0x5EED_0009);
