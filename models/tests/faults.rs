@@ -16,8 +16,8 @@ use std::collections::HashMap;
 use servo_model::{Kind, Model};
 use servo_runtime::tape::TapeDae;
 use servo_runtime::{
-    Buffers, Dae, Integrator, Method, NewtonOptions, Smoothstep, SolveError, StepStats, Trajectory,
-    consistent_initial_values,
+    Buffers, Dae, Integrator, Method, NewtonOptions, Smoothstep, SolveError, StepStats,
+    consistent_initial_values, reference_signals,
 };
 
 fn model(src: &str) -> Model {
@@ -41,15 +41,6 @@ fn tape(m: &mut Model, kind: Kind, overrides: &[(&str, i64)]) -> TapeDae {
     }
     let f = servo_model::formulate(m, kind).expect("the formulation");
     servo_model::tape::build(m, &f, &o).expect("the tape")
-}
-
-/// k at t for one smoothstep per output.
-fn known(tr: &[Smoothstep], orders: &[usize], t: f64, k: &mut [f64]) {
-    let mut at = 0;
-    for (s, d) in tr.iter().zip(orders) {
-        s.derivatives(t, &mut k[at..at + d + 1]);
-        at += d + 1;
-    }
 }
 
 /// Owned buffers and a start state.
@@ -148,21 +139,21 @@ fn poisoned_parameter(value: f64) -> (SolveError, usize, f64) {
     let orders = dae.reference_orders.clone();
     let tr = [Smoothstep::new(0.0, 1.0, 0.0, 1.0, 4).unwrap()];
     let mut k = vec![0.0; dae.known_len()];
-    known(&tr, &orders, 0.0, &mut k);
+    reference_signals(&tr, &orders, 0.0, &mut k);
     let mut run = start(&mut dae, &k, 0.0).expect("initial values");
     let p = parameter_index(&m, "m2");
     let parameters = m.parameters.len();
     let mut it = run.integrator(dae, NewtonOptions::default());
     let dt = 0.01;
     for i in 1..=5 {
-        known(&tr, &orders, i as f64 * dt, &mut k);
+        reference_signals(&tr, &orders, i as f64 * dt, &mut k);
         it.step(dt, &k).expect("good steps");
     }
     it.dae.params[p] = value;
     for x in &mut it.dae.params[parameters..] {
         *x = value;
     }
-    known(&tr, &orders, 6.0 * dt, &mut k);
+    reference_signals(&tr, &orders, 6.0 * dt, &mut k);
     let e = failing_step(&mut it, dt, &k);
     // The same step succeeds once the parameters are restored: the failure left no trace.
     (e, it.steps(), it.time())
@@ -216,15 +207,15 @@ fn nan_in_the_reference_is_non_finite_and_the_integrator_recovers() {
     let orders = dae.reference_orders.clone();
     let tr = [Smoothstep::new(0.0, 1.0, 0.0, 1.0, 4).unwrap()];
     let mut k = vec![0.0; dae.known_len()];
-    known(&tr, &orders, 0.0, &mut k);
+    reference_signals(&tr, &orders, 0.0, &mut k);
     let mut run = start(&mut dae, &k, 0.0).unwrap();
     let mut it = run.integrator(dae, NewtonOptions::default());
     let dt = 0.01;
     for i in 1..=3 {
-        known(&tr, &orders, i as f64 * dt, &mut k);
+        reference_signals(&tr, &orders, i as f64 * dt, &mut k);
         it.step(dt, &k).unwrap();
     }
-    known(&tr, &orders, 4.0 * dt, &mut k);
+    reference_signals(&tr, &orders, 4.0 * dt, &mut k);
     let good = k.clone();
     let last = k.len() - 1;
     k[last] = f64::NAN;
@@ -288,11 +279,11 @@ fn crane_jump(jump: f64, dt: f64, options: NewtonOptions) -> Result<StepStats, S
         Smoothstep::new(-1.0, -1.0, 0.0, 1.0, 4).unwrap(),
     ];
     let mut k = vec![0.0; dae.known_len()];
-    known(&tr, &orders, 0.0, &mut k);
+    reference_signals(&tr, &orders, 0.0, &mut k);
     // Newton from all ones (w = 0 is a rope of length 0, where the Jacobian is singular).
     let mut run = start(&mut dae, &k, 1.0).expect("initial values");
     let mut it = run.integrator(dae, options);
-    known(&tr, &orders, dt, &mut k);
+    reference_signals(&tr, &orders, dt, &mut k);
     checked_step(&mut it, dt, &k)
 }
 
@@ -338,13 +329,13 @@ fn the_decoupling_matrix_vanishing_on_the_trajectory_stops_the_solve() {
     let orders = dae.reference_orders.clone();
     let tr = [Smoothstep::new(0.0, std::f64::consts::FRAC_PI_2, 0.0, 1.0, 2).unwrap()];
     let mut k = vec![0.0; dae.known_len()];
-    known(&tr, &orders, 0.0, &mut k);
+    reference_signals(&tr, &orders, 0.0, &mut k);
     let mut run = start(&mut dae, &k, 0.0).unwrap();
     let mut it = run.integrator(dae, NewtonOptions::default());
     let dt = 0.01;
     let mut failure = None;
     for i in 1..=200 {
-        known(&tr, &orders, i as f64 * dt, &mut k);
+        reference_signals(&tr, &orders, i as f64 * dt, &mut k);
         if let Err(e) = checked_step(&mut it, dt, &k) {
             failure = Some((i, e));
             break;

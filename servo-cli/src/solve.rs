@@ -7,7 +7,9 @@ use std::path::PathBuf;
 
 use servo_cas::Symbol;
 use servo_model::{Formulation, Kind, Model};
-use servo_runtime::{Dae, Method, NewtonOptions, Schedule, Smoothstep, Trajectory};
+use servo_runtime::{
+    Dae, Method, NewtonOptions, Schedule, Smoothstep, Trajectory, reference_signals,
+};
 
 /// Arguments of `servo solve`.
 #[derive(clap::Args)]
@@ -172,11 +174,11 @@ pub fn run(args: &Args) -> Result<(), String> {
     let solved = servo_runtime::integrate(
         dae,
         &schedule,
-        |t, out| known(&trajectories, orders, t, out),
+        |t, out| reference_signals(&trajectories, orders, t, out),
         |integrator, stats| {
             // Rows at t0 + i·dt exactly (the integrator's clock sums the steps).
             let t = schedule.time(integrator.steps());
-            known(&trajectories, orders, t, &mut k);
+            reference_signals(&trajectories, orders, t, &mut k);
             let (iterations, residual, kappa) = match stats {
                 None => (0, 0.0, args.condition.then_some(f64::NAN)),
                 Some(stats) => {
@@ -298,15 +300,6 @@ fn finish(args: &Args, csv: &str) -> Result<(), String> {
             print!("{csv}");
             Ok(())
         }
-    }
-}
-
-/// `k` at `t`: per output, the reference and its derivatives up to the formulation's order.
-fn known(trajectories: &[Smoothstep], orders: &[usize], t: f64, k: &mut [f64]) {
-    let mut at = 0;
-    for (tr, d) in trajectories.iter().zip(orders) {
-        tr.derivatives(t, &mut k[at..at + d + 1]);
-        at += d + 1;
     }
 }
 

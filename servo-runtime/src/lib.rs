@@ -30,4 +30,4 @@ pub use linalg::SparsePlan;
 #[cfg(feature = "std")]
 pub use run::{Schedule, integrate};
 pub use sampled::Sampled;
-pub use trajectory::{Smoothstep, Trajectory, TrajectoryError};
+pub use trajectory::{Smoothstep, Trajectory, TrajectoryError, reference_signals};

@@ -6,6 +6,24 @@ pub trait Trajectory {
     fn derivatives(&self, t: f64, out: &mut [f64]);
 }
 
+/// The known signals `k` of an inverse formulation at `t`: per output, in output order, its
+/// reference and derivatives up to its order, `z₁, ż₁, …, z₁^(d₁), z₂, …`
+/// ([`crate::Dae::reference_orders`]). A `k` shorter than `Σ (dᵢ + 1)` gets the leading
+/// entries only.
+pub fn reference_signals<T: Trajectory>(
+    trajectories: &[T],
+    orders: &[usize],
+    t: f64,
+    k: &mut [f64],
+) {
+    let mut rest = k;
+    for (trajectory, d) in trajectories.iter().zip(orders) {
+        let (this, tail) = rest.split_at_mut((d + 1).min(rest.len()));
+        trajectory.derivatives(t, this);
+        rest = tail;
+    }
+}
+
 /// `smoothstep(z0, z1, t0, tf, s)`: `z0 + (z1 − z0) p_s(τ)`, `τ = (t − t0)/(tf − t0)` clamped
 /// to [0, 1], where `p_s` is the polynomial of degree 2s + 1 with `p(0) = 0`, `p(1) = 1` and
 /// derivatives 1…s zero at both ends. Its input is continuous when s is at least the relative
@@ -139,6 +157,23 @@ impl Trajectory for Smoothstep {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn reference_signals_are_packed_output_by_output() {
+        let a = Smoothstep::new(0.0, 1.0, 0.0, 2.0, 3).unwrap();
+        let b = Smoothstep::new(2.0, -1.0, 0.5, 1.5, 2).unwrap();
+        let t = 0.8;
+        let mut k = [0.0; 5];
+        reference_signals(&[a, b], &[2, 1], t, &mut k);
+        let (mut da, mut db) = ([0.0; 3], [0.0; 2]);
+        a.derivatives(t, &mut da);
+        b.derivatives(t, &mut db);
+        assert_eq!(k, [da[0], da[1], da[2], db[0], db[1]]);
+        // Too short: the leading entries, no panic.
+        let mut short = [0.0; 4];
+        reference_signals(&[a, b], &[2, 1], t, &mut short);
+        assert_eq!(short, [da[0], da[1], da[2], db[0]]);
+    }
 
     /// Monomial coefficients of p_s by the textbook formula
     /// `τ^(s+1) Σ_n C(s+n, n) C(2s+1, s−n) (−τ)^n` (exact integers for small s).

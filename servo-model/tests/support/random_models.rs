@@ -19,8 +19,8 @@ use std::time::{Duration, Instant};
 
 use servo_model::Kind;
 use servo_runtime::{
-    Buffers, Dae, Integrator, Method, NewtonOptions, Smoothstep, Trajectory,
-    consistent_initial_values,
+    Buffers, Dae, Integrator, Method, NewtonOptions, Smoothstep, consistent_initial_values,
+    reference_signals,
 };
 
 /// SplitMix64: small, deterministic, no dependency.
@@ -837,11 +837,7 @@ fn solve<D: Dae + Clone>(dae: &mut D, method: Method, rng: &mut Rng) -> Result<(
             k.iter_mut().for_each(|x| *x = 0.0);
             return;
         }
-        let mut at = 0;
-        for (tr, d) in trajectories.iter().zip(&orders) {
-            tr.derivatives(t, &mut k[at..at + d + 1]);
-            at += d + 1;
-        }
+        reference_signals(&trajectories, &orders, t, k);
     };
     let mut real = vec![0.0; Buffers::real_len(n, kn)];
     let mut pivots = vec![0; Buffers::pivots_len(n)];
