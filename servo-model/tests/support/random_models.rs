@@ -23,6 +23,9 @@ use servo_runtime::{
     reference_signals,
 };
 
+#[path = "splitmix.rs"]
+mod splitmix;
+
 /// SplitMix64: small, deterministic, no dependency.
 #[derive(Debug, Clone)]
 pub struct Rng(u64);
@@ -32,11 +35,7 @@ impl Rng {
         Rng(seed ^ 0x9E37_79B9_7F4A_7C15)
     }
     pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        splitmix::next(&mut self.0)
     }
     /// Uniform in `lo..=hi`.
     pub fn range(&mut self, lo: usize, hi: usize) -> usize {
