@@ -5,7 +5,7 @@ use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
 use servo_cas::CasError;
-use servo_model::{AnalysisError, FormulationError, Kind};
+use servo_model::{AnalysisError, FormulationError, Kind, Model};
 
 /// Found by `random_models --models 100 --seed 1` (its first cart pendulum): a cart with
 /// three pendulum links and two inputs. Before the CAS work budget, `analyze` ran for
@@ -21,16 +21,22 @@ fn too_large(e: &CasError) -> bool {
     matches!(e, CasError::TooLarge { .. })
 }
 
-#[test]
-fn three_link_pendulum_stops_at_the_work_budget_instead_of_hanging() {
-    let mut model = servo_model::compile_source(THREE_LINK_PENDULUM, &HashMap::new())
+/// The single model of `src`, with a hundredth of the default work budget: the debug build
+/// is tens of times slower than release, and the swelling stages stop as they would there.
+fn at_a_hundredth_of_the_budget(src: &str) -> Model {
+    let mut model = servo_model::compile_source(src, &HashMap::new())
         .unwrap()
         .remove(0);
-    // A hundredth of the default budget keeps the debug build quick; the default gives the same
-    // outcome in release within about 2 s per stage.
     model
         .cas
         .set_work_limit(servo_cas::DEFAULT_WORK_LIMIT / 100);
+    model
+}
+
+#[test]
+fn three_link_pendulum_stops_at_the_work_budget_instead_of_hanging() {
+    // The default budget gives the same outcome in release within a few seconds per stage.
+    let mut model = at_a_hundredth_of_the_budget(THREE_LINK_PENDULUM);
     let start = Instant::now();
     match servo_model::analyze(&model, &HashMap::new()) {
         Err(AnalysisError::Cas(e)) => {
@@ -102,12 +108,7 @@ const CHAIN_WITH_SINE_OUTPUT: &str =
 
 /// Every stage ends in Ok or a clean error within `bound`, at a hundredth of the budget.
 fn finishes_cleanly(src: &str, bound: Duration) {
-    let mut model = servo_model::compile_source(src, &HashMap::new())
-        .unwrap()
-        .remove(0);
-    model
-        .cas
-        .set_work_limit(servo_cas::DEFAULT_WORK_LIMIT / 100);
+    let mut model = at_a_hundredth_of_the_budget(src);
     let start = Instant::now();
     let _ = servo_model::analyze(&model, &HashMap::new());
     let _ = servo_model::relative_degree(&model, &HashMap::new());
@@ -126,12 +127,8 @@ fn three_inclines_finish() {
 
 #[test]
 fn chain_with_a_sine_output_stops_at_the_budget_in_the_relative_degree() {
-    let model = servo_model::compile_source(CHAIN_WITH_SINE_OUTPUT, &HashMap::new())
-        .unwrap()
-        .remove(0);
-    let mut m = model.clone();
-    m.cas.set_work_limit(servo_cas::DEFAULT_WORK_LIMIT / 100);
-    match servo_model::relative_degree(&m, &HashMap::new()) {
+    let model = at_a_hundredth_of_the_budget(CHAIN_WITH_SINE_OUTPUT);
+    match servo_model::relative_degree(&model, &HashMap::new()) {
         Err(AnalysisError::Cas(e)) => assert!(too_large(&e), "{e}"),
         other => panic!("expected TooLarge, got {other:?}"),
     }
