@@ -69,6 +69,28 @@ fn initial_guess(attempt: usize, w: &mut [f64]) {
     }
 }
 
+/// The consistent initial values at `schedule.t0` into `w`, by Newton from each of
+/// `initial_guess`'s guesses until one converges; the first guess's error if none does.
+fn from_guesses<D: Dae>(
+    dae: &mut D,
+    schedule: &Schedule,
+    k: &[f64],
+    w: &mut [f64],
+    buffers: &mut Buffers<'_>,
+) -> Result<(), SolveError> {
+    let mut first_error = None;
+    for attempt in 0..3 {
+        initial_guess(attempt, w);
+        match consistent_initial_values(dae, schedule.t0, k, w, buffers, schedule.options) {
+            Ok(_) => return Ok(()),
+            Err(e) => {
+                first_error.get_or_insert(e);
+            }
+        }
+    }
+    Err(first_error.unwrap_or(SolveError::BadArgument("no initial guess")))
+}
+
 /// Solve `dae` over `schedule`: consistent initial values at `t0` (Newton from the guesses of
 /// `initial_guess`; the first guess's error is returned if all fail), then the steps.
 /// `known(t, k)` fills the known signals (the reference and its derivatives) at any time;
@@ -94,33 +116,16 @@ where
     let mut k: Vec<f64> = vec![0.0; kn];
     known(schedule.t0, &mut k);
     let mut w = vec![0.0; n];
-    let mut first_error = None;
-    for attempt in 0..3 {
-        initial_guess(attempt, &mut w);
-        let mut buffers = Buffers {
+    from_guesses(
+        &mut dae,
+        schedule,
+        &k,
+        &mut w,
+        &mut Buffers {
             real: &mut real,
             pivots: &mut pivots,
-        };
-        match consistent_initial_values(
-            &mut dae,
-            schedule.t0,
-            &k,
-            &mut w,
-            &mut buffers,
-            schedule.options,
-        ) {
-            Ok(_) => {
-                first_error = None;
-                break;
-            }
-            Err(e) => {
-                first_error.get_or_insert(e);
-            }
-        }
-    }
-    if let Some(e) = first_error {
-        return Err(e);
-    }
+        },
+    )?;
     let buffers = Buffers {
         real: &mut real,
         pivots: &mut pivots,
