@@ -44,11 +44,11 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use models::{Chain, ChainCollocated, MassOnCar, MassOnCarExtended, MassOnCarRedundant};
-use servo_model::Kind;
+use servo_model::FormulationKind;
 use servo_runtime::tape::TapeDae;
 use servo_runtime::{
-    Buffers, Dae, FormulationKind, Integrator, Method, NewtonOptions, Smoothstep, Sparsity,
-    Trajectory, consistent_initial_values,
+    Buffers, Dae, Integrator, Method, NewtonOptions, Smoothstep, Sparsity, Trajectory,
+    consistent_initial_values,
 };
 
 // Sizes beyond the library's defaults (f = 2), from the same files (relative to the models
@@ -516,7 +516,7 @@ fn tape(
     file: &str,
     consts: &[(&str, i64)],
     params: &[(&str, &str)],
-    kind: Kind,
+    kind: FormulationKind,
 ) -> Result<TapeDae, String> {
     let src = source(file);
     let sizes: HashMap<String, i64> = consts.iter().map(|(n, v)| (n.to_string(), *v)).collect();
@@ -524,18 +524,11 @@ fn tape(
     if models.len() != 1 {
         return Err(format!("{file}: expected one model"));
     }
-    let mut model = models.remove(0);
-    let mut overrides = HashMap::new();
-    for (name, value) in params {
-        let symbol = model
-            .parameter(name)
-            .map(|p| p.symbol)
-            .ok_or_else(|| format!("{file}: no parameter `{name}`"))?;
-        let v = servo_model::constant_value(&mut model.cas, value)?;
-        overrides.insert(symbol, v);
-    }
-    let form = servo_model::formulate(&mut model, kind).map_err(|e| e.to_string())?;
-    servo_model::tape::build(&mut model, &form, &overrides).map_err(|e| e.to_string())
+    let model = models
+        .remove(0)
+        .with_parameters(params)
+        .map_err(|e| format!("{file}: {e}"))?;
+    servo_model::tape(&model, kind).map_err(|e| e.to_string())
 }
 
 /// One model and formulation: the generated type, the tape of the same file (built when the
@@ -567,11 +560,11 @@ fn smoothstep(z0: f64, z1: f64, tf: f64, s: usize) -> Smoothstep {
     Smoothstep::new(z0, z1, 0.0, tf, s).expect("a valid smoothstep")
 }
 
-/// `Kind` and the suffix of its case name.
-const FORMS: [(Kind, &str); 3] = [
-    (Kind::Original, "original"),
-    (Kind::Projected, "projected"),
-    (Kind::Substituted, "substituted"),
+/// The form and the suffix of its case name.
+const FORMS: [(FormulationKind, &str); 3] = [
+    (FormulationKind::Original, "original"),
+    (FormulationKind::Projected, "projected"),
+    (FormulationKind::Substituted, "substituted"),
 ];
 
 /// Every group, in print order. The formulation types are chosen by a macro, since each
@@ -585,11 +578,11 @@ fn groups() -> Vec<Group> {
         let name = format!("mass_on_car/{form}");
         let t = move || tape("mass_on_car.servo", &[], &[], kind);
         let mut g = match kind {
-            Kind::Original => group(&name, p.original(), moc, t),
-            Kind::Projected => group(&name, p.projected(), moc, t),
+            FormulationKind::Original => group(&name, p.original(), moc, t),
+            FormulationKind::Projected => group(&name, p.projected(), moc, t),
             _ => group(&name, p.substituted(), moc, t),
         };
-        if kind == Kind::Original {
+        if kind == FormulationKind::Original {
             g.extra.push(Box::new(DaeCase::new(
                 format!("{name}/hand"),
                 HandMassOnCar::<false>::table2(),
@@ -610,7 +603,7 @@ fn groups() -> Vec<Group> {
         let name = format!("mass_on_car_redundant/{form}");
         let t = move || tape("mass_on_car_redundant.servo", &[], &[], kind);
         out.push(match kind {
-            Kind::Original => group(&name, p.original(), moc, t),
+            FormulationKind::Original => group(&name, p.original(), moc, t),
             _ => group(&name, p.substituted(), moc, t),
         });
     }
@@ -627,8 +620,8 @@ fn groups() -> Vec<Group> {
         let params = [("alpha", "pi/4"), ("d1", "1"), ("d2", "1")];
         let t = move || tape("mass_on_car_extended.servo", &[], &params, kind);
         out.push(match kind {
-            Kind::Original => group(&name, p.original(), ext, t),
-            Kind::Projected => group(&name, p.projected(), ext, t),
+            FormulationKind::Original => group(&name, p.original(), ext, t),
+            FormulationKind::Projected => group(&name, p.projected(), ext, t),
             _ => group(&name, p.substituted(), ext, t),
         });
     }
@@ -641,8 +634,8 @@ fn groups() -> Vec<Group> {
                 let name = format!("{}_f{}/{form}", $prefix, $f);
                 let t = move || tape($file, &[("f", $f)], &[], kind);
                 $out.push(match kind {
-                    Kind::Original => group(&name, p.original(), traj, t),
-                    Kind::Projected => group(&name, p.projected(), traj, t),
+                    FormulationKind::Original => group(&name, p.original(), traj, t),
+                    FormulationKind::Projected => group(&name, p.projected(), traj, t),
                     _ => group(&name, p.substituted(), traj, t),
                 });
             }

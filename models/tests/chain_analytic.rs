@@ -277,15 +277,15 @@ fn servo_model_transfer_function_agrees() {
         let mut models = servo_model::compile_source(&src, &consts)
             .unwrap_or_else(|d| panic!("{}", d.render(path, &src)));
         let model = models.remove(0);
-        let values = model.parameter_values(&HashMap::new());
-        let (mut m, tf) = servo_model::transfer_function(&model, &values)
+        let all: Vec<&str> = model.parameters().iter().map(|p| p.name.as_str()).collect();
+        let tf = servo_model::analysis::transfer_function(&model, &all)
             .unwrap_or_else(|e| panic!("f = {f}: transfer function: {e}"));
-        let shown = tf.display(&mut m.cas);
+        let shown = servo_model::report::transfer_function(&tf);
         let exact = |e| -> Q {
-            let r = m
+            let r = tf
                 .cas
                 .as_number(e)
-                .unwrap_or_else(|| panic!("f = {f}: coefficient {} not a number", m.cas.print(e)));
+                .unwrap_or_else(|| panic!("f = {f}: coefficient {} not a number", tf.cas.print(e)));
             Q::parse(&r.to_string()).unwrap_or_else(|| panic!("f = {f}: cannot read {r}"))
         };
         let num: Vec<Q> = trim(&tf.numerator.iter().map(|e| exact(*e)).collect::<Vec<_>>());
@@ -410,10 +410,10 @@ fn damped_servo_model_transfer_function_agrees() {
         let model = servo_model::compile_source(&src, &consts)
             .unwrap()
             .remove(0);
-        let values = model.parameter_values(&HashMap::new());
-        let (mut m, tf) = servo_model::transfer_function(&model, &values).unwrap();
-        let shown = tf.display(&mut m.cas);
-        let exact = |e| -> Q { Q::parse(&m.cas.as_number(e).unwrap().to_string()).unwrap() };
+        let all: Vec<&str> = model.parameters().iter().map(|p| p.name.as_str()).collect();
+        let tf = servo_model::analysis::transfer_function(&model, &all).unwrap();
+        let shown = servo_model::report::transfer_function(&tf);
+        let exact = |e| -> Q { Q::parse(&tf.cas.as_number(e).unwrap().to_string()).unwrap() };
         let num: Vec<Q> = tf.numerator.iter().map(|e| exact(*e)).collect();
         let den: Vec<Q> = tf.denominator.iter().map(|e| exact(*e)).collect();
         let mut zeros = vec![q(1)];

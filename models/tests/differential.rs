@@ -5,7 +5,7 @@
 use std::collections::HashMap;
 
 use models::*;
-use servo_model::{Kind, Model};
+use servo_model::{FormulationKind, Model};
 use servo_runtime::Dae;
 
 /// The extended forms' constructors return `Option` (they exist at the defaults only).
@@ -26,11 +26,11 @@ impl<T: Dae> Ctor<T> for Option<T> {
 }
 
 /// The generated type for (model, formulation), by name.
-fn generated(model: &str, kind: Kind) -> Option<Box<dyn Dae>> {
+fn generated(model: &str, kind: FormulationKind) -> Option<Box<dyn Dae>> {
     macro_rules! table {
         ($($name:literal => $ty:ident { $($k:ident => $ctor:ident),* })*) => {
             match (model, kind) {
-                $($( ($name, Kind::$k) => Some(Box::new(Ctor::make($ty::default().$ctor()))), )*)*
+                $($( ($name, FormulationKind::$k) => Some(Box::new(Ctor::make($ty::default().$ctor()))), )*)*
                 _ => None,
             }
         };
@@ -93,13 +93,15 @@ fn models() -> Vec<Model> {
 fn generated_equals_tape_equals_cas_and_jacobians_equal_finite_differences() {
     let mut checked = 0;
     let mut points = Points(42);
-    for mut model in models() {
-        let (forms, _) = servo_model::available(&mut model);
+    for model in models() {
+        let (forms, _) = servo_model::available(&model);
         for f in forms {
-            let what = format!("{} / {}", model.name, f.kind.as_str());
-            let mut gen_dae = generated(&model.name, f.kind)
+            let what = format!("{} / {}", model.name(), f.kind.as_str());
+            let mut gen_dae = generated(model.name(), f.kind)
                 .unwrap_or_else(|| panic!("{what}: no generated type in the table"));
-            let mut tape = servo_model::tape::build(&mut model, &f, &HashMap::new()).unwrap();
+            let mut tape = servo_model::Compiled::new(f.clone())
+                .map(|c| servo_model::backend::tape::build(&c))
+                .unwrap();
             let n = f.dimension();
             assert_eq!(gen_dae.dimension(), n, "{what}");
             assert_eq!(gen_dae.known_len(), f.known.len(), "{what}");
@@ -112,10 +114,10 @@ fn generated_equals_tape_equals_cas_and_jacobians_equal_finite_differences() {
                 tape.residual(t, &w, &wdot, &k, &mut ft);
                 // Direct evaluation of the symbolic residual.
                 let mut env: HashMap<servo_cas::Symbol, f64> = HashMap::new();
-                for p in &model.parameters {
-                    env.insert(p.symbol, model.cas.eval_constant(p.default).unwrap());
+                for p in model.parameters() {
+                    env.insert(p.symbol, model.cas().eval_constant(p.value).unwrap());
                 }
-                env.insert(model.time, t);
+                env.insert(model.time(), t);
                 for (s, v) in f.unknowns.iter().zip(&w) {
                     env.insert(*s, *v);
                 }
@@ -126,7 +128,7 @@ fn generated_equals_tape_equals_cas_and_jacobians_equal_finite_differences() {
                     env.insert(*s, *v);
                 }
                 for i in 0..n {
-                    let fc = model.cas.eval(f.residual[i], &env).unwrap();
+                    let fc = f.cas.eval(f.residual[i], &env).unwrap();
                     assert!(
                         close(fg[i], ft[i], 1e-12),
                         "{what}: F{i} generated {} tape {}",

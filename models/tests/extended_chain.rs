@@ -34,7 +34,7 @@ use std::collections::HashMap;
 use std::time::Instant;
 
 use chain_analytic::Reference;
-use servo_model::Kind;
+use servo_model::FormulationKind;
 use servo_runtime::tape::TapeDae;
 use servo_runtime::{Dae, Method, Schedule, Smoothstep, Trajectory, integrate};
 
@@ -44,15 +44,13 @@ const BOUND: f64 = 1e-6;
 /// The whole transition of z_d.
 const T_END: f64 = chain_analytic::TF;
 
-/// The `extended` form, if servo-model has it (looked up by name so that this file compiles
-/// either way).
 /// models/chain.servo with `const f`, in form `kind`, as a run-time tape.
-fn chain_tape(f: usize, kind: Kind) -> Result<TapeDae, String> {
+fn chain_tape(f: usize, kind: FormulationKind) -> Result<TapeDae, String> {
     chain_tape_damped(f, kind, None)
 }
 
 /// The same with the damper default `d = 0.0` of the file replaced by `d`.
-fn chain_tape_damped(f: usize, kind: Kind, d: Option<&str>) -> Result<TapeDae, String> {
+fn chain_tape_damped(f: usize, kind: FormulationKind, d: Option<&str>) -> Result<TapeDae, String> {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/chain.servo");
     let mut src = std::fs::read_to_string(path).map_err(|e| e.to_string())?;
     if let Some(d) = d {
@@ -65,9 +63,7 @@ fn chain_tape_damped(f: usize, kind: Kind, d: Option<&str>) -> Result<TapeDae, S
     let consts: HashMap<String, i64> = [("f".to_string(), f as i64)].into();
     let mut models =
         servo_model::compile_source(&src, &consts).map_err(|d| d.render(path, &src))?;
-    let mut model = models.remove(0);
-    let form = servo_model::formulate(&mut model, kind).map_err(|e| e.to_string())?;
-    servo_model::tape::build(&mut model, &form, &HashMap::new()).map_err(|e| e.to_string())
+    servo_model::tape(&models.remove(0), kind).map_err(|e| e.to_string())
 }
 
 fn method_name(m: Method) -> String {
@@ -177,7 +173,7 @@ fn slope(e1: f64, e2: f64, dt1: f64, dt2: f64) -> f64 {
 fn harness_reproduces_implicit_euler_on_the_substituted_form() {
     let f = 2;
     let r = Reference::new(f, 2 * f);
-    let tape = chain_tape(f, Kind::Substituted).expect("substituted f = 2");
+    let tape = chain_tape(f, FormulationKind::Substituted).expect("substituted f = 2");
     for (method, lo, hi) in [
         (Method::ImplicitEuler, 0.8, 1.2),
         (Method::Bdf(2), 0.0, 9.0),
@@ -201,7 +197,7 @@ fn harness_reproduces_implicit_euler_on_the_substituted_form() {
 /// within e_max ≤ 1e-6.
 #[test]
 fn extended_chain_f2_to_10_at_dt_0_01() {
-    let kind = Kind::Extended;
+    let kind = FormulationKind::Extended;
     let started = Instant::now();
     let methods = [Method::Bdf(5), Method::RadauIIA(3)];
     eprintln!(
@@ -321,7 +317,7 @@ fn order_table(
 /// step size and for every method, and shows no order. Asserted: relative e_max ≤ 1e-12.
 #[test]
 fn extended_flat_chain_f3_is_exact_at_every_step() {
-    let kind = Kind::Extended;
+    let kind = FormulationKind::Extended;
     let f = 3;
     let r = Reference::new(f, 2 * f);
     let tape = chain_tape(f, kind).expect("f = 3");
@@ -355,7 +351,7 @@ fn extended_flat_chain_f3_is_exact_at_every_step() {
 /// down), and no slope below the order minus 1.75 on any.
 #[test]
 fn extended_damped_chain_orders_f3() {
-    let kind = Kind::Extended;
+    let kind = FormulationKind::Extended;
     let f = 3;
     let (m, d, k) = (1.0, 1.0, 5.0);
     let traj = chain_analytic::reference_trajectory(f, 2 * f);

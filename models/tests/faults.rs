@@ -13,7 +13,7 @@
 
 use std::collections::HashMap;
 
-use servo_model::{Kind, Model};
+use servo_model::{FormulationKind, Model};
 use servo_runtime::tape::TapeDae;
 use servo_runtime::{
     Buffers, Dae, Integrator, Method, NewtonOptions, Smoothstep, SolveError, StepStats,
@@ -32,15 +32,9 @@ fn file(name: &str) -> Model {
     model(&src)
 }
 
-fn tape(m: &mut Model, kind: Kind, overrides: &[(&str, i64)]) -> TapeDae {
-    let mut o = HashMap::new();
-    for (name, v) in overrides {
-        let s = m.cas.lookup_symbol(name).expect("a parameter");
-        let e = m.cas.int(*v);
-        o.insert(s, e);
-    }
-    let f = servo_model::formulate(m, kind).expect("the formulation");
-    servo_model::tape::build(m, &f, &o).expect("the tape")
+fn tape(m: &Model, kind: FormulationKind, values: &[(&str, &str)]) -> TapeDae {
+    let m = m.with_parameters(values).expect("the parameter values");
+    servo_model::tape(&m, kind).expect("the tape")
 }
 
 /// Owned buffers and a start state.
@@ -125,7 +119,7 @@ fn failing_step<D: Dae>(it: &mut Integrator<'_, D>, dt: f64, k: &[f64]) -> Solve
 }
 
 fn parameter_index(m: &Model, name: &str) -> usize {
-    m.parameters
+    m.parameters()
         .iter()
         .position(|p| p.name == name)
         .expect("a parameter")
@@ -134,15 +128,15 @@ fn parameter_index(m: &Model, name: &str) -> usize {
 /// The mass-on-car (original form) after `good` implicit-Euler steps, then the parameter
 /// slot `name` (and every invariant computed from the parameters) set to `value`.
 fn poisoned_parameter(value: f64) -> (SolveError, usize, f64) {
-    let mut m = file("mass_on_car.servo");
-    let mut dae = tape(&mut m, Kind::Original, &[]);
+    let m = file("mass_on_car.servo");
+    let mut dae = tape(&m, FormulationKind::Original, &[]);
     let orders = dae.reference_orders.clone();
     let tr = [Smoothstep::new(0.0, 1.0, 0.0, 1.0, 4).unwrap()];
     let mut k = vec![0.0; dae.known_len()];
     reference_signals(&tr, &orders, 0.0, &mut k);
     let mut run = start(&mut dae, &k, 0.0).expect("initial values");
     let p = parameter_index(&m, "m2");
-    let parameters = m.parameters.len();
+    let parameters = m.parameters().len();
     let mut it = run.integrator(dae, NewtonOptions::default());
     let dt = 0.01;
     for i in 1..=5 {
@@ -186,24 +180,25 @@ fn infinite_parameters_are_non_finite() {
 }
 
 #[test]
-fn non_finite_parameter_values_are_refused_by_the_tape_builder() {
-    // An override that is not a finite constant (1/0 is undefined in the CAS) is a clean
-    // EmitError, never a tape with NaN in it.
-    let mut m = file("mass_on_car.servo");
-    let f = servo_model::formulate(&mut m, Kind::Original).unwrap();
-    let s = m.cas.lookup_symbol("m2").unwrap();
-    let zero = m.cas.zero();
-    let one = m.cas.one();
-    let undefined = m.cas.div(one, zero);
-    let o = HashMap::from([(s, undefined)]);
-    let e = servo_model::tape::build(&mut m, &f, &o).expect_err("a NaN parameter");
-    assert!(e.0.contains("m2"), "{e}");
+fn non_finite_parameter_values_are_refused() {
+    // A value that is not a finite constant (1/0 is undefined in the CAS, 1e308*10 beyond
+    // f64) is a clean error naming the parameter, never a tape with NaN or inf in it.
+    let m = file("mass_on_car.servo");
+    for value in ["1/0", "1e308*10"] {
+        let e = m
+            .with_parameters(&[("m2", value)])
+            .expect_err("a non-finite parameter");
+        assert!(
+            matches!(&e, servo_model::ParameterError::Value { name, .. } if name == "m2"),
+            "{value}: {e:?}"
+        );
+    }
 }
 
 #[test]
 fn nan_in_the_reference_is_non_finite_and_the_integrator_recovers() {
-    let mut m = file("mass_on_car.servo");
-    let mut dae = tape(&mut m, Kind::Substituted, &[]);
+    let m = file("mass_on_car.servo");
+    let mut dae = tape(&m, FormulationKind::Substituted, &[]);
     let orders = dae.reference_orders.clone();
     let tr = [Smoothstep::new(0.0, 1.0, 0.0, 1.0, 4).unwrap()];
     let mut k = vec![0.0; dae.known_len()];
@@ -232,8 +227,8 @@ fn nan_in_the_reference_is_non_finite_and_the_integrator_recovers() {
 
 #[test]
 fn nan_reference_at_the_initialization_is_non_finite_at_step_0() {
-    let mut m = file("mass_on_car.servo");
-    let mut dae = tape(&mut m, Kind::Original, &[]);
+    let m = file("mass_on_car.servo");
+    let mut dae = tape(&m, FormulationKind::Original, &[]);
     let k = vec![f64::NAN; dae.known_len()];
     let e = start(&mut dae, &k, 0.0).err().expect("NaN reference");
     assert!(matches!(e, SolveError::NonFinite { step: 0, .. }), "{e}");
@@ -242,17 +237,15 @@ fn nan_reference_at_the_initialization_is_non_finite_at_step_0() {
 #[test]
 fn a_zero_mass_is_a_singular_mass_matrix() {
     // The analysis names it ...
-    let mut m = file("mass_on_car.servo");
-    let s = m.cas.lookup_symbol("m2").unwrap();
-    let zero = m.cas.zero();
-    let e = servo_model::analyze(&m, &HashMap::from([(s, zero)])).expect_err("m2 = 0");
+    let m = file("mass_on_car.servo");
+    let e = servo_model::analyze(&m.with_parameters(&[("m2", "0")]).unwrap()).expect_err("m2 = 0");
     assert!(
         matches!(e, servo_model::AnalysisError::SingularMassMatrix(_)),
         "{e}"
     );
     // ... and the forward model with m1 = m2 = 0 (M = 0) has a singular Newton matrix:
     // at the static equilibrium (step 0) ...
-    let mut dae = tape(&mut m, Kind::Forward, &[("m1", 0), ("m2", 0)]);
+    let mut dae = tape(&m, FormulationKind::Forward, &[("m1", "0"), ("m2", "0")]);
     let k = vec![0.0; dae.known_len()];
     let n = dae.dimension();
     let e = start(&mut dae, &k, 0.0).err().expect("M = 0");
@@ -271,8 +264,8 @@ fn a_zero_mass_is_a_singular_mass_matrix() {
 /// with the load asked to jump by `jump` metres horizontally within one step of `dt`: the
 /// step's result (a failed step is checked to leave the integrator where it was).
 fn crane_jump(jump: f64, dt: f64, options: NewtonOptions) -> Result<StepStats, SolveError> {
-    let mut m = file("crane.servo");
-    let mut dae = tape(&mut m, Kind::Original, &[]);
+    let m = file("crane.servo");
+    let mut dae = tape(&m, FormulationKind::Original, &[]);
     let orders = dae.reference_orders.clone();
     let tr = [
         Smoothstep::new(0.0, jump, 0.0, dt, 4).unwrap(),
@@ -317,7 +310,7 @@ fn a_reference_the_system_cannot_follow_is_no_convergence() {
 fn the_decoupling_matrix_vanishing_on_the_trajectory_stops_the_solve() {
     // der(w) = cos(w) u, z = w: P = cos(w) vanishes at w = π/2. The reference reaches π/2
     // at t = 1 with zero velocity, where u = ż/cos(z) is 0/0.
-    let mut m = model(
+    let m = model(
         "model Vanishing {
             states { w }
             inputs { u }
@@ -325,7 +318,7 @@ fn the_decoupling_matrix_vanishing_on_the_trajectory_stops_the_solve() {
             outputs { z = w }
         }",
     );
-    let mut dae = tape(&mut m, Kind::Original, &[]);
+    let mut dae = tape(&m, FormulationKind::Original, &[]);
     let orders = dae.reference_orders.clone();
     let tr = [Smoothstep::new(0.0, std::f64::consts::FRAC_PI_2, 0.0, 1.0, 2).unwrap()];
     let mut k = vec![0.0; dae.known_len()];

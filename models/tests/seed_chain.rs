@@ -43,7 +43,7 @@ use std::time::Instant;
 use chain_analytic::{
     apply, binomial, elimination, elimination_equal, poly_at, transfer_function_at,
 };
-use servo_model::Kind;
+use servo_model::FormulationKind;
 use servo_runtime::tape::TapeDae;
 use servo_runtime::{Dae, Method, Schedule, Smoothstep, Trajectory, integrate};
 
@@ -151,15 +151,13 @@ fn analytic_inverse_matches_eq_4_74_the_hand_forms_and_the_transfer_function() {
 // The inverse model solved by implicit Euler.
 
 /// The tape of the chain of `f` masses (models/chain.servo with `--const f=...`).
-fn chain_tape(f: usize, kind: Kind) -> TapeDae {
+fn chain_tape(f: usize, kind: FormulationKind) -> TapeDae {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/chain.servo");
     let src = std::fs::read_to_string(path).unwrap();
     let consts: HashMap<String, i64> = [("f".to_string(), f as i64)].into();
     let mut models = servo_model::compile_source(&src, &consts)
         .unwrap_or_else(|d| panic!("{}", d.render(path, &src)));
-    let mut model = models.remove(0);
-    let form = servo_model::formulate(&mut model, kind).unwrap();
-    servo_model::tape::build(&mut model, &form, &HashMap::new()).unwrap()
+    servo_model::tape(&models.remove(0), kind).unwrap()
 }
 
 /// A boxed formulation (generated or tape) behind one type, forwarding [`Dae`].
@@ -206,16 +204,16 @@ impl Dae for Dyn {
     }
 }
 
-fn boxed(f: usize, kind: Kind) -> Dyn {
+fn boxed(f: usize, kind: FormulationKind) -> Dyn {
     Dyn(if f == 2 {
         // The generated code (the macro on models/chain.servo, f = 2).
         let p = models::Chain::default();
         match kind {
-            Kind::Original => Box::new(p.original()),
-            Kind::Projected => Box::new(p.projected()),
-            Kind::Substituted => Box::new(p.substituted()),
-            Kind::Extended => Box::new(p.extended().expect("defaults")),
-            Kind::Forward => Box::new(p.forward()),
+            FormulationKind::Original => Box::new(p.original()),
+            FormulationKind::Projected => Box::new(p.projected()),
+            FormulationKind::Substituted => Box::new(p.substituted()),
+            FormulationKind::Extended => Box::new(p.extended().expect("defaults")),
+            FormulationKind::Forward => Box::new(p.forward()),
         }
     } else {
         Box::new(chain_tape(f, kind))
@@ -255,7 +253,7 @@ impl Run {
 
 /// e_max = max_t |F(t) − F_exact(t)| (Eq. 4.20) over the steps t_n = n Δt in (0, 15], and
 /// κ_∞ of the Newton matrix at the consistent initial values.
-fn solve(f: usize, kind: Kind, dt: f64) -> Solved {
+fn solve(f: usize, kind: FormulationKind, dt: f64) -> Solved {
     let traj = Smoothstep::new(0.0, 2.0, 0.0, T_END, 2 * f).unwrap();
     let force = elimination_equal(f, M, K).force;
     let dae = boxed(f, kind);
@@ -352,7 +350,7 @@ fn slope(e1: f64, e2: f64, dt1: f64, dt2: f64) -> f64 {
 
 fn print_table(
     title: &str,
-    kinds: &[Kind],
+    kinds: &[FormulationKind],
     table: &[Vec<Vec<Solved>>],
     cell: impl Fn(&Solved) -> String,
 ) {
@@ -376,7 +374,11 @@ fn print_table(
 #[test]
 fn implicit_euler_convergence_on_the_chain_fig_14() {
     let started = Instant::now();
-    let kinds = [Kind::Original, Kind::Projected, Kind::Substituted];
+    let kinds = [
+        FormulationKind::Original,
+        FormulationKind::Projected,
+        FormulationKind::Substituted,
+    ];
     // table[f − 2][kind][step]; the original form down to Δt = 0.01, the reduced ones to 0.005.
     let mut table: Vec<Vec<Vec<Solved>>> = Vec::new();
     for f in 2..=4 {
@@ -384,7 +386,7 @@ fn implicit_euler_convergence_on_the_chain_fig_14() {
         for kind in kinds {
             let runs: Vec<Solved> = STEPS
                 .iter()
-                .filter(|&&dt| kind != Kind::Original || dt >= 0.01)
+                .filter(|&&dt| kind != FormulationKind::Original || dt >= 0.01)
                 .map(|&dt| solve(f, kind, dt))
                 .collect();
             per_kind.push(runs);

@@ -416,16 +416,11 @@ fn case_2_internal_dynamics_and_forward_check_figs_9_to_11() {
 fn extended_case_2() -> servo_runtime::tape::TapeDae {
     let src = include_str!("../mass_on_car_extended.servo");
     let mut models = servo_model::compile_source(src, &Default::default()).expect("compiles");
-    let mut model = models.remove(0);
-    let mut values = std::collections::HashMap::new();
-    for (name, v) in [("d1", "1"), ("d2", "1"), ("alpha", "pi/4")] {
-        let p = model.parameter(name).expect("parameter").symbol;
-        let e = servo_model::constant_value(&mut model.cas, v).expect("constant");
-        values.insert(p, e);
-    }
-    let mut at = model.at_values(&model.parameter_values(&values));
-    let form = servo_model::formulate(&mut at, servo_model::Kind::Extended).expect("extended");
-    servo_model::tape::build(&mut at, &form, &Default::default()).expect("tape")
+    let model = models
+        .remove(0)
+        .with_parameters(&[("d1", "1"), ("d2", "1"), ("alpha", "pi/4")])
+        .expect("parameter values");
+    servo_model::tape(&model, servo_model::FormulationKind::Extended).expect("the extended tape")
 }
 
 /// max_n |s_i − s_i,ref| (i = 1, 2) of the extended form under `method` at step `dt`.

@@ -90,12 +90,11 @@ fn sparse_and_dense_newton_agree() {
         "/chain_collocated.servo"
     ))
     .unwrap();
-    let mut model = servo_model::compile_source(&src, &HashMap::from([("f".to_owned(), 16)]))
+    let model = servo_model::compile_source(&src, &HashMap::from([("f".to_owned(), 16)]))
         .unwrap()
         .remove(0);
-    let form = servo_model::formulate(&mut model, servo_model::Kind::Original).unwrap();
     let tape = run(
-        servo_model::tape::build(&mut model, &form, &HashMap::new()).unwrap(),
+        servo_model::tape(&model, servo_model::FormulationKind::Original).unwrap(),
         true,
     );
     let scale = dense.iter().fold(0.0f64, |m, x| m.max(x.abs()));

@@ -4,8 +4,8 @@ use std::collections::HashMap;
 use std::path::PathBuf;
 
 use serde_json::{Value, json};
-use servo_cas::{ExprId, Symbol};
-use servo_model::{Analysis, Model};
+use servo_model::report;
+use servo_model::{Analysis, Model, ParameterError};
 
 /// Arguments of `servo analyze`.
 #[derive(clap::Args)]
@@ -28,50 +28,51 @@ pub struct Args {
 
 /// Run the command; `Err` carries the whole message for stderr.
 pub fn run(args: &Args) -> Result<(), String> {
-    let (model, overrides) = load(
+    let model = load(
         &args.file,
         args.model.as_deref(),
         &args.params,
         &args.consts,
     )?;
-    let mut analysis = servo_model::analyze(&model, &overrides).map_err(|e| {
-        format!(
-            "error: {}: cannot analyse model `{}`: {e}",
-            args.file.display(),
-            model.name
-        )
-    })?;
-    servo_model::add_symbolic_transfer_function(&mut analysis, &model);
+    let analysis = servo_model::analyze(&model)
+        .map_err(|e| {
+            format!(
+                "error: {}: cannot analyse model `{}`: {e}",
+                args.file.display(),
+                model.name()
+            )
+        })?
+        .with_symbolic_transfer_function(&model);
     if args.json {
         let text = serde_json::to_string_pretty(&to_json(&analysis))
             .map_err(|e| format!("error: cannot write JSON: {e}"))?;
         println!("{text}");
     } else {
-        print!("{}", servo_model::text_report(&analysis));
+        print!("{}", report::text_report(&analysis));
     }
     Ok(())
 }
 
-/// Read, compile and select the model, and evaluate the `--param` overrides.
+/// Read, compile and select the model, taken at the `--param` values.
 pub fn load(
     file: &PathBuf,
     name: Option<&str>,
     params: &[String],
     consts: &[String],
-) -> Result<(Model, HashMap<Symbol, ExprId>), String> {
+) -> Result<Model, String> {
     let shown = file.display().to_string();
     let src =
         std::fs::read_to_string(file).map_err(|e| format!("error: cannot read {shown}: {e}"))?;
     let sizes = parse_consts(consts)?;
     let models = servo_model::compile_source(&src, &sizes).map_err(|d| d.render(&shown, &src))?;
-    let mut model = match name {
+    let model = match name {
         Some(n) => models
             .into_iter()
-            .find(|m| m.name == n)
+            .find(|m| m.name() == n)
             .ok_or_else(|| format!("error: {shown} declares no model `{n}`"))?,
         None => {
             if models.len() > 1 {
-                let names: Vec<&str> = models.iter().map(|m| m.name.as_str()).collect();
+                let names: Vec<&str> = models.iter().map(|m| m.name()).collect();
                 return Err(format!(
                     "error: {shown} declares several models ({}): choose one with --model NAME",
                     names.join(", ")
@@ -83,29 +84,42 @@ pub fn load(
                 .ok_or_else(|| format!("error: {shown} declares no model"))?
         }
     };
-    let mut overrides = HashMap::new();
+    let mut pairs = Vec::with_capacity(params.len());
     for p in params {
         let (k, v) = p.split_once('=').ok_or_else(|| {
             format!("error: `--param {p}`: expected NAME=VALUE, e.g. `--param alpha=pi/4`")
         })?;
-        let k = k.trim();
-        let Some(symbol) = model.parameter(k).map(|p| p.symbol) else {
-            let known: Vec<&str> = model.parameters.iter().map(|p| p.name.as_str()).collect();
-            return Err(format!(
-                "error: `--param {p}`: model `{}` has no parameter `{k}` (its parameters: {})",
-                model.name,
+        pairs.push((p, k.trim(), v));
+    }
+    let values: Vec<(&str, &str)> = pairs.iter().map(|(_, k, v)| (*k, *v)).collect();
+    model.with_parameters(&values).map_err(|e| {
+        let given = |name: &str| {
+            pairs
+                .iter()
+                .rev()
+                .find(|(_, k, _)| *k == name)
+                .map_or(name.to_owned(), |(p, _, _)| (*p).clone())
+        };
+        match e {
+            ParameterError::Unknown { name, known } => format!(
+                "error: `--param {}`: model `{}` has no parameter `{name}` (its parameters: {})",
+                given(&name),
+                model.name(),
                 if known.is_empty() {
                     "none".to_owned()
                 } else {
                     known.join(", ")
                 }
-            ));
-        };
-        let value = servo_model::constant_value(&mut model.cas, v)
-            .map_err(|e| format!("error: `--param {p}`: {e}"))?;
-        overrides.insert(symbol, value);
-    }
-    Ok((model, overrides))
+            ),
+            ParameterError::Duplicate(name) => format!(
+                "error: `--param {}`: the parameter `{name}` is given twice",
+                given(&name)
+            ),
+            ParameterError::Value { name, message } => {
+                format!("error: `--param {}`: {message}", given(&name))
+            }
+        }
+    })
 }
 
 /// `--const NAME=INTEGER` options.
@@ -133,26 +147,26 @@ fn to_json(a: &Analysis) -> Value {
         .collect();
     // Why it is not minimum phase (empty unless `minimum_phase` is false): the zeros with
     // positive real part and those on the imaginary axis, within the minimum-phase tolerance.
-    let nmp = servo_model::report::NonMinimumPhase::of(a);
+    let nmp = servo_model::analysis::NonMinimumPhase::of(a);
     let pairs =
         |zs: &[[f64; 2]]| -> Vec<Value> { zs.iter().map(|z| json!([z[0], z[1]])).collect() };
-    let params: serde_json::Map<String, Value> = a
-        .parameters
-        .iter()
-        .map(|(n, exact, v)| (n.clone(), json!({ "value": v, "exact": exact })))
+    let params: serde_json::Map<String, Value> = report::parameters(a)
+        .into_iter()
+        .map(|(n, exact, v)| (n, json!({ "value": v, "exact": exact })))
         .collect();
-    let equilibrium: serde_json::Map<String, Value> = a
-        .equilibrium
-        .iter()
-        .map(|(n, v)| (n.clone(), json!(v)))
+    let equilibrium: serde_json::Map<String, Value> = report::equilibrium(a)
+        .into_iter()
+        .map(|(n, v)| (n, json!(v)))
         .collect();
+    let names = report::names(a);
+    let warnings: Vec<String> = a.warnings.iter().map(ToString::to_string).collect();
     json!({
-        "model": a.model,
-        "coordinates": a.coordinates,
-        "inputs": a.inputs,
-        "outputs": a.outputs,
-        "multipliers": a.multipliers,
-        "P": a.p,
+        "model": a.model.name(),
+        "coordinates": names.coordinates,
+        "inputs": names.inputs,
+        "outputs": names.outputs,
+        "multipliers": names.multipliers,
+        "P": report::p_entries(a),
         "P_numeric": a.p_numeric,
         "P_rank": a.p_rank,
         "realization": a.realization.as_str(),
@@ -162,15 +176,15 @@ fn to_json(a: &Analysis) -> Value {
         "flat": a.flat,
         "zero_dynamics_eigenvalues": zeros,
         "minimum_phase": a.minimum_phase,
-        "warnings": a.warnings,
+        "warnings": warnings,
         "unstable_zeros": pairs(&nmp.unstable),
         "imaginary_axis_zeros": pairs(&nmp.marginal),
-        "states": a.states,
-        "output_functions": a.output_functions,
+        "states": names.states,
+        "output_functions": report::output_functions(a),
         "parameters": params,
-        "transfer_function": a.transfer_function,
-        "transfer_function_symbolic": a.transfer_function_symbolic,
+        "transfer_function": a.transfer_function.as_ref().map(report::transfer_function),
+        "transfer_function_symbolic": a.symbolic_transfer_function.as_ref().map(report::transfer_function),
         "equilibrium": equilibrium,
-        "verdict": a.verdict(),
+        "verdict": report::verdict(a),
     })
 }

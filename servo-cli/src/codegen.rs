@@ -28,7 +28,7 @@ pub fn run(args: &Args) -> Result<(), String> {
     let mut models =
         servo_model::compile_source(&src, &sizes).map_err(|d| d.render(&shown, &src))?;
     if let Some(name) = &args.model {
-        models.retain(|m| &m.name == name);
+        models.retain(|m| m.name() == name);
         if models.is_empty() {
             return Err(format!("error: {shown} declares no model `{name}`"));
         }

@@ -3,8 +3,7 @@
 
 use std::collections::HashMap;
 
-use servo_cas::{ExprId, Symbol};
-use servo_model::{Kind, Model};
+use servo_model::{FormulationKind, Model};
 use servo_runtime::{Buffers, Dae, Integrator, Method, NewtonOptions, Sampled};
 
 /// The simulated trajectory at the sample times.
@@ -17,43 +16,29 @@ pub struct Simulation {
     pub rows: Vec<(f64, Vec<f64>, Vec<f64>)>,
 }
 
-/// Simulate `model` (parameters `overrides`) from `initial` (values of the forward
+/// Simulate `model` from `initial` (values of the forward
 /// unknowns, by name; missing ones start at 0) under `inputs` sampled at `times`
 /// (`inputs[i]` holds every input at `times[i]`), with `substeps` Radau IIA steps per sample
 /// interval. Stops at the first failed step, returning what was computed and the error.
 pub fn simulate(
-    model: &mut Model,
-    overrides: &HashMap<Symbol, ExprId>,
+    model: &Model,
     times: &[f64],
     inputs: &[Vec<f64>],
     initial: &HashMap<String, f64>,
     substeps: usize,
 ) -> (Simulation, Option<String>) {
-    let form = match servo_model::formulate(model, Kind::Forward) {
-        Ok(f) => f,
-        Err(e) => return (empty(), Some(format!("the forward model: {e}"))),
-    };
-    let dae = match servo_model::tape::build(model, &form, overrides) {
-        Ok(d) => d,
+    let compiled = match servo_model::compile(model, FormulationKind::Forward) {
+        Ok(c) => c,
+        Err(servo_model::PipelineError::Formulation { error, .. }) => {
+            return (empty(), Some(format!("the forward model: {error}")));
+        }
         Err(e) => return (empty(), Some(e.to_string())),
     };
-    let values = model.parameter_values(overrides);
-    let params: HashMap<Symbol, f64> = values
-        .iter()
-        .filter_map(|(s, e)| model.cas.eval_constant(*e).map(|v| (*s, v)))
-        .collect();
-    let unknown_names = model.names(&form.unknowns);
-    let output_names: Vec<String> = model.outputs.iter().map(|o| o.name.clone()).collect();
-    let outputs_at = |w: &[f64]| -> Vec<f64> {
-        let mut env = params.clone();
-        env.extend(form.unknowns.iter().copied().zip(w.iter().copied()));
-        model
-            .outputs
-            .iter()
-            .map(|o| model.cas.eval(o.expr, &env).unwrap_or(f64::NAN))
-            .collect()
-    };
-    let m = model.inputs.len();
+    let dae = servo_model::backend::tape::build(&compiled);
+    let unknown_names = compiled.unknowns.clone();
+    let output_names = compiled.output_names.clone();
+    let outputs_at = |t: f64, w: &[f64], u: &[f64]| compiled.eval_outputs(t, w, u);
+    let m = model.inputs().len();
     let flat: Vec<f64> = inputs.iter().flatten().copied().collect();
     let Some(signal) = Sampled::new(times, &flat, m) else {
         return (
@@ -71,7 +56,7 @@ pub fn simulate(
         output_names,
         rows: Vec::new(),
     };
-    let z0 = outputs_at(&w0);
+    let z0 = outputs_at(times[0], &w0, &inputs[0]);
     sim.rows.push((times[0], w0.clone(), z0));
     let mut real = vec![0.0; Buffers::real_len(n, dae.known_len())];
     let mut pivots = vec![0; Buffers::pivots_len(n)];
@@ -101,7 +86,7 @@ pub fn simulate(
             }
         }
         let w = it.state().to_vec();
-        let z = outputs_at(&w);
+        let z = outputs_at(times[i], &w, &inputs[i]);
         sim.rows.push((times[i], w, z));
     }
     (sim, None)
@@ -110,8 +95,7 @@ pub fn simulate(
 /// [`simulate`] under the inputs of a CSV table (a `t` column and one column per input), from
 /// its first row's state; `shown` names the table in errors.
 pub fn simulate_table(
-    model: &mut Model,
-    overrides: &HashMap<Symbol, ExprId>,
+    model: &Model,
     csv: &crate::simulate::Csv,
     shown: &str,
     substeps: usize,
@@ -120,7 +104,7 @@ pub fn simulate_table(
         .column("t")
         .ok_or_else(|| format!("error: {shown} has no `t` column"))?;
     let mut icols = Vec::new();
-    for u in model.names(&model.inputs) {
+    for u in model.names(model.inputs()) {
         icols.push(
             csv.column(&u)
                 .ok_or_else(|| format!("error: {shown} has no column for the input `{u}`"))?,
@@ -146,7 +130,7 @@ pub fn simulate_table(
                 times[i - 1]
             ));
         }
-        for (c, u) in icols.iter().zip(model.names(&model.inputs)) {
+        for (c, u) in icols.iter().zip(model.names(model.inputs())) {
             if !r[*c].is_finite() {
                 return Err(format!(
                     "error: {shown}:{line}: input `{u}` = {} is not finite",
@@ -166,9 +150,7 @@ pub fn simulate_table(
         .cloned()
         .zip(csv.rows[0].iter().copied())
         .collect();
-    Ok(simulate(
-        model, overrides, &times, &inputs, &initial, substeps,
-    ))
+    Ok(simulate(model, &times, &inputs, &initial, substeps))
 }
 
 fn empty() -> Simulation {

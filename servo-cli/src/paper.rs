@@ -8,8 +8,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use servo_cas::{ExprId, Symbol};
-use servo_model::{Kind, Model};
+use servo_model::{FormulationKind as Kind, Model};
 use servo_runtime::{Dae, Method, Schedule, Smoothstep, Trajectory};
 
 use crate::plot::{Panel, Style, write_loglog_styled, write_svg, write_xy_svg};
@@ -125,17 +124,9 @@ fn model(src: &str, consts: &[(&str, i64)]) -> Result<Model, String> {
     ms.pop().ok_or_else(|| "no model".to_owned())
 }
 
-fn values(m: &mut Model, params: &[(&str, &str)]) -> Result<HashMap<Symbol, ExprId>, String> {
-    let mut out = HashMap::new();
-    for (name, text) in params {
-        let s = m
-            .parameter(name)
-            .map(|p| p.symbol)
-            .ok_or_else(|| format!("no parameter {name}"))?;
-        let v = servo_model::constant_value(&mut m.cas, text)?;
-        out.insert(s, v);
-    }
-    Ok(out)
+/// `m` taken at the parameter values `params`.
+fn at(m: &Model, params: &[(&str, &str)]) -> Result<Model, String> {
+    m.with_parameters(params).map_err(|e| e.to_string())
 }
 
 /// A solution on the tape: unknown names and per step (t, w); `failed` if a step failed.
@@ -160,8 +151,7 @@ impl Solution {
 
 #[allow(clippy::too_many_arguments)]
 fn solve(
-    m: &mut Model,
-    ov: &HashMap<Symbol, ExprId>,
+    m: &Model,
     kind: Kind,
     method: Method,
     traj: &Smoothstep,
@@ -169,9 +159,12 @@ fn solve(
     t_end: f64,
     condition: bool,
 ) -> Result<Solution, String> {
-    let form = servo_model::formulate(m, kind).map_err(|e| e.to_string())?;
-    let dae = servo_model::tape::build(m, &form, ov).map_err(|e| e.to_string())?;
-    let names = m.names(&form.unknowns);
+    let compiled = servo_model::compile(m, kind).map_err(|e| match e {
+        servo_model::PipelineError::Formulation { error, .. } => error.to_string(),
+        e => e.to_string(),
+    })?;
+    let dae = servo_model::backend::tape::build(&compiled);
+    let names = compiled.unknowns.clone();
     let n = dae.dimension();
     let schedule = Schedule::until(method, 0.0, t_end, dt);
     let mut sol = Solution {
@@ -251,9 +244,8 @@ fn fitted_order(points: &[(f64, Option<f64>)]) -> String {
 // ---- Tables 1 and 4 -----------------------------------------------------------------------
 
 fn analysis_row(src: &str, params: &[(&str, &str)]) -> Result<servo_model::Analysis, String> {
-    let mut m = model(src, &[])?;
-    let ov = values(&mut m, params)?;
-    servo_model::analyze(&m, &ov).map_err(|e| e.to_string())
+    let m = at(&model(src, &[])?, params)?;
+    servo_model::analyze(&m).map_err(|e| e.to_string())
 }
 
 fn table_line(out: &mut String, case: &str, angle: &str, damping: &str, a: &servo_model::Analysis) {
@@ -271,7 +263,8 @@ fn table_line(out: &mut String, case: &str, angle: &str, damping: &str, a: &serv
     let _ = writeln!(
         out,
         "| {case} | {angle} | {damping} | {} | {} | {r} | {} | {internal} |",
-        a.p.first()
+        servo_model::report::p_entries(a)
+            .first()
             .and_then(|r| r.first())
             .cloned()
             .unwrap_or_default(),
@@ -376,11 +369,10 @@ fn car_exact(t: f64) -> f64 {
 }
 
 fn mass_on_car_solution(p: &mut Paper) -> Result<(), String> {
-    let mut m = model(MASS_ON_CAR, &[])?;
+    let m = model(MASS_ON_CAR, &[])?;
     let traj = car_traj();
     let sol = solve(
-        &mut m,
-        &HashMap::new(),
+        &m,
         Kind::Substituted,
         Method::ImplicitEuler,
         &traj,
@@ -477,19 +469,10 @@ fn mass_on_car_convergence(p: &mut Paper) -> Result<(), String> {
     t.push('\n');
     let mut series = Vec::new();
     for (name, src, kind) in cases {
-        let mut m = model(src, &[])?;
+        let m = model(src, &[])?;
         let mut row = Vec::new();
         for dt in dts {
-            let sol = solve(
-                &mut m,
-                &HashMap::new(),
-                kind,
-                Method::ImplicitEuler,
-                &traj,
-                dt,
-                10.0,
-                false,
-            )?;
+            let sol = solve(&m, kind, Method::ImplicitEuler, &traj, dt, 10.0, false)?;
             row.push((dt, e_max(&sol, "F", &car_exact)));
         }
         let _ = write!(t, "| {name} |");
@@ -555,10 +538,9 @@ fn mass_on_car_convergence(p: &mut Paper) -> Result<(), String> {
         "Fig. 5: e_max against Δt for the formulations of the mass-on-car",
     );
     // Fig. 6: F at Δt = 0.005, redundant DAE against its substituted form.
-    let mut m = model(MASS_ON_CAR_REDUNDANT, &[])?;
+    let m = model(MASS_ON_CAR_REDUNDANT, &[])?;
     let a = solve(
-        &mut m,
-        &HashMap::new(),
+        &m,
         Kind::Original,
         Method::ImplicitEuler,
         &traj,
@@ -567,8 +549,7 @@ fn mass_on_car_convergence(p: &mut Paper) -> Result<(), String> {
         false,
     )?;
     let b = solve(
-        &mut m,
-        &HashMap::new(),
+        &m,
         Kind::Substituted,
         Method::ImplicitEuler,
         &traj,
@@ -683,12 +664,10 @@ fn internal_reference(h: f64, t_end: f64) -> Vec<(f64, [f64; 3])> {
 
 fn extended_solution(p: &mut Paper) -> Result<(), String> {
     let params = [("alpha", "pi/4"), ("d1", "1"), ("d2", "1")];
-    let mut m = model(MASS_ON_CAR_EXTENDED, &[])?;
-    let ov = values(&mut m, &params)?;
+    let m = at(&model(MASS_ON_CAR_EXTENDED, &[])?, &params)?;
     let traj = ext_traj();
     let fine = solve(
-        &mut m,
-        &ov,
+        &m,
         Kind::Original,
         Method::ImplicitEuler,
         &traj,
@@ -697,8 +676,7 @@ fn extended_solution(p: &mut Paper) -> Result<(), String> {
         false,
     )?;
     let coarse = solve(
-        &mut m,
-        &ov,
+        &m,
         Kind::Original,
         Method::ImplicitEuler,
         &traj,
@@ -716,7 +694,7 @@ fn extended_solution(p: &mut Paper) -> Result<(), String> {
         .cloned()
         .zip(fine.rows[0].1.iter().copied())
         .collect();
-    let (sim, error) = crate::forward::simulate(&mut m, &ov, &times, &inputs, &initial, 4);
+    let (sim, error) = crate::forward::simulate(&m, &times, &inputs, &initial, 4);
     let mut zd = [0.0];
     let reference: Vec<(f64, f64)> = times
         .iter()
@@ -867,11 +845,10 @@ fn chain_exact(f: usize) -> impl Fn(f64) -> f64 {
 }
 
 fn chain_solution(p: &mut Paper) -> Result<(), String> {
-    let mut m = model(CHAIN, &[("f", 2)])?;
+    let m = model(CHAIN, &[("f", 2)])?;
     let traj = chain_traj(2);
     let sol = solve(
-        &mut m,
-        &HashMap::new(),
+        &m,
         Kind::Original,
         Method::ImplicitEuler,
         &traj,
@@ -930,7 +907,7 @@ fn chain_convergence(p: &mut Paper) -> Result<(), String> {
     let (mut emax_series, mut kappa_series) = (Vec::new(), Vec::new());
     let mut f4_coarse = None;
     for f in [2usize, 3, 4] {
-        let mut m = model(CHAIN, &[("f", f as i64)])?;
+        let m = model(CHAIN, &[("f", f as i64)])?;
         let exact = chain_exact(f);
         let traj = chain_traj(f);
         for (kind, label, index) in [
@@ -941,16 +918,7 @@ fn chain_convergence(p: &mut Paper) -> Result<(), String> {
             let mut es = Vec::new();
             let mut ks = Vec::new();
             for dt in dts {
-                let sol = solve(
-                    &mut m,
-                    &HashMap::new(),
-                    kind,
-                    Method::ImplicitEuler,
-                    &traj,
-                    dt,
-                    15.0,
-                    true,
-                )?;
+                let sol = solve(&m, kind, Method::ImplicitEuler, &traj, dt, 15.0, true)?;
                 let e = e_max(&sol, "F", &exact);
                 if f == 4 && kind == Kind::Original && dt == 0.1 {
                     f4_coarse = e;
@@ -1053,7 +1021,7 @@ fn long_chains(p: &mut Paper) -> Result<(), String> {
     t.push_str(&"---:|".repeat(methods.len()));
     t.push('\n');
     for f in 2..=10usize {
-        let mut m = model(CHAIN, &[("f", f as i64)])?;
+        let m = model(CHAIN, &[("f", f as i64)])?;
         let exact = chain_exact(f);
         let traj = chain_traj(f);
         let scale = (0..=1500)
@@ -1062,8 +1030,7 @@ fn long_chains(p: &mut Paper) -> Result<(), String> {
         let relative = |sol: &Solution| e_max(sol, "F", &exact).map(|e| e / scale);
         let seed = if f <= 4 {
             let sol = solve(
-                &mut m,
-                &HashMap::new(),
+                &m,
                 Kind::Original,
                 Method::ImplicitEuler,
                 &traj,
@@ -1077,16 +1044,7 @@ fn long_chains(p: &mut Paper) -> Result<(), String> {
         };
         let _ = write!(t, "| {f} | {} | {scale:.4} | {seed} |", 2 * f + 1);
         for (_, method) in methods {
-            let sol = solve(
-                &mut m,
-                &HashMap::new(),
-                Kind::Extended,
-                method,
-                &traj,
-                dt,
-                15.0,
-                false,
-            )?;
+            let sol = solve(&m, Kind::Extended, method, &traj, dt, 15.0, false)?;
             let _ = write!(t, " {} |", fmt_e(relative(&sol)));
         }
         t.push('\n');
@@ -1111,7 +1069,7 @@ fn higher_order(p: &mut Paper) -> Result<(), String> {
         let _ = write!(t, " {dt} |");
     }
     t.push_str(" fitted order |\n|---|---:|---:|---:|---:|\n");
-    let mut m = model(MASS_ON_CAR, &[])?;
+    let m = model(MASS_ON_CAR, &[])?;
     for (name, method) in [
         ("implicit Euler", Method::ImplicitEuler),
         ("BDF2", Method::Bdf(2)),
@@ -1123,16 +1081,7 @@ fn higher_order(p: &mut Paper) -> Result<(), String> {
     ] {
         let mut row = Vec::new();
         for dt in dts {
-            let sol = solve(
-                &mut m,
-                &HashMap::new(),
-                Kind::Substituted,
-                method,
-                &traj,
-                dt,
-                10.0,
-                false,
-            )?;
+            let sol = solve(&m, Kind::Substituted, method, &traj, dt, 10.0, false)?;
             let e = if sol.failed.is_some() {
                 None
             } else {

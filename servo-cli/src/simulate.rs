@@ -89,7 +89,7 @@ impl Csv {
 
 /// Run the command.
 pub fn run(args: &Args) -> Result<(), String> {
-    let (mut model, overrides) = crate::analyze::load(
+    let model = crate::analyze::load(
         &args.file,
         args.model.as_deref(),
         &args.params,
@@ -99,8 +99,7 @@ pub fn run(args: &Args) -> Result<(), String> {
     let text = std::fs::read_to_string(&args.inputs)
         .map_err(|e| format!("error: cannot read {shown}: {e}"))?;
     let csv = Csv::parse(&text, &shown)?;
-    let (sim, error) =
-        crate::forward::simulate_table(&mut model, &overrides, &csv, &shown, args.substeps.max(1))?;
+    let (sim, error) = crate::forward::simulate_table(&model, &csv, &shown, args.substeps.max(1))?;
     let mut out = String::new();
     let mut header = vec!["t".to_owned()];
     header.extend(sim.unknown_names.iter().cloned());
@@ -139,7 +138,7 @@ pub fn run(args: &Args) -> Result<(), String> {
                 })
                 .collect()
         };
-        let coords: Vec<String> = model.names(&model.coordinates);
+        let coords: Vec<String> = model.names(model.coordinates());
         let coord_series: Vec<(String, Vec<(f64, f64)>)> = pick(&sim.unknown_names, 0)
             .into_iter()
             .filter(|(n, _)| coords.contains(n))
@@ -158,7 +157,7 @@ pub fn run(args: &Args) -> Result<(), String> {
         ];
         crate::plot::write_svg(
             path,
-            &format!("{}: forward simulation", model.name),
+            &format!("{}: forward simulation", model.name()),
             &panels,
         )?;
     }

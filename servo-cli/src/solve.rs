@@ -5,8 +5,8 @@ use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-use servo_cas::Symbol;
-use servo_model::{Formulation, Kind, Model};
+use servo_model::report;
+use servo_model::{Compiled, FormulationKind, Model};
 use servo_runtime::{
     Dae, Method, NewtonOptions, Schedule, Smoothstep, Trajectory, reference_signals,
 };
@@ -66,23 +66,20 @@ pub struct Args {
 
 /// Run the command; `Err` carries the whole message for stderr.
 pub fn run(args: &Args) -> Result<(), String> {
-    let (mut model, overrides) = crate::analyze::load(
+    let model = crate::analyze::load(
         &args.file,
         args.model.as_deref(),
         &args.params,
         &args.consts,
     )?;
-    let kind = match args.formulation.as_str() {
-        "original" => Kind::Original,
-        "projected" => Kind::Projected,
-        "substituted" => Kind::Substituted,
-        "extended" => Kind::Extended,
-        other => {
-            return Err(format!(
-                "error: unknown formulation `{other}`: expected original, projected, substituted or extended"
-            ));
-        }
-    };
+    let kind = FormulationKind::from_name(&args.formulation)
+        .filter(|k| *k != FormulationKind::Forward)
+        .ok_or_else(|| {
+            format!(
+                "error: unknown formulation `{}`: expected original, projected, substituted or extended",
+                args.formulation
+            )
+        })?;
     let method = Method::from_name(&args.method).ok_or_else(|| {
         format!(
             "error: unknown method `{}`: expected implicit-euler, linear-implicit-euler, bdf2, bdf3, bdf4, bdf5, radau3 or radau5",
@@ -95,7 +92,7 @@ pub fn run(args: &Args) -> Result<(), String> {
             args.dt
         ));
     }
-    let trajectories = parse_trajectories(&mut model, &args.trajectories)?;
+    let trajectories = parse_trajectories(&model, &args.trajectories)?;
     let t0 = trajectories
         .iter()
         .map(|t| t.t0)
@@ -113,7 +110,7 @@ pub fn run(args: &Args) -> Result<(), String> {
     }
     // One analysis at these parameters: the zero dynamics (refuse unstable ones before
     // integrating) and the relative degree.
-    let relative_degree = match servo_model::analyze(&model, &overrides) {
+    let relative_degree = match servo_model::analyze(&model) {
         Ok(a) => {
             check_zero_dynamics(&a, args.allow_unstable_zero_dynamics)?;
             a.relative_degree
@@ -121,26 +118,20 @@ pub fn run(args: &Args) -> Result<(), String> {
         Err(e) => {
             eprintln!(
                 "warning: the zero dynamics of `{}` was not checked (the analysis failed: {e})",
-                model.name
+                model.name()
             );
             // The relative degree is the analysis' first step: past the work budget there,
             // a second try would spend the same budget again for the same error.
-            let swelled = matches!(
-                e,
-                servo_model::AnalysisError::Cas(servo_cas::CasError::TooLarge { .. })
-            );
-            if swelled {
+            if e.is_too_large() {
                 None
             } else {
-                servo_model::relative_degree(&model, &overrides)
-                    .ok()
-                    .flatten()
+                servo_model::relative_degree(&model).ok().flatten()
             }
         }
     };
     // The input is continuous only if s ≥ r (DESIGN.md, "Trajectories").
     if let Some(r) = relative_degree {
-        for ((o, tr), ri) in model.outputs.iter().zip(&trajectories).zip(&r) {
+        for ((o, tr), ri) in model.outputs().iter().zip(&trajectories).zip(&r) {
             if tr.s < *ri {
                 eprintln!(
                     "warning: the trajectory of `{}` has s = {} below the relative degree {ri}: the computed input will not be continuous",
@@ -149,23 +140,16 @@ pub fn run(args: &Args) -> Result<(), String> {
             }
         }
     }
-    let form = servo_model::formulate(&mut model, kind).map_err(|e| {
-        format!(
-            "error: the {} formulation of `{}`: {e}",
-            kind.as_str(),
-            model.name
-        )
-    })?;
-    let dae = servo_model::tape::build(&mut model, &form, &overrides)
-        .map_err(|e| format!("error: {e}"))?;
-    let table = Table::new(&mut model, &form, &overrides);
+    let compiled = servo_model::compile(&model, kind).map_err(|e| format!("error: {e}"))?;
+    let dae = servo_model::backend::tape::build(&compiled);
+    let table = Table::new(&compiled);
     let options = NewtonOptions {
         max_iterations: args.newton_max_iter.max(1),
         tolerance: args.newton_tol,
     };
     let schedule = Schedule::until(method, t0, t_end, args.dt).with_options(options);
     let steps = schedule.steps;
-    let orders = &form.reference_orders;
+    let orders = &compiled.reference_orders;
     let n = dae.dimension();
     let mut k = vec![0.0; dae.known_len()];
     let mut newton_matrix = vec![0.0; n * n];
@@ -226,12 +210,12 @@ pub fn run(args: &Args) -> Result<(), String> {
             plot_solution(path, &model, &table, &trajectories)?;
         }
         if !args.no_verify {
-            verify(&mut model, &overrides, &table, &trajectories)?;
+            verify(&model, &table, &trajectories)?;
         }
     }
     eprintln!(
         "{} / {}: {steps} steps of {} with dt = {}; largest constraint residual {worst:.3e}; at most {most_iterations} Newton iterations per step",
-        model.name,
+        model.name(),
         kind.as_str(),
         args.method,
         args.dt
@@ -245,21 +229,23 @@ pub fn run(args: &Args) -> Result<(), String> {
 /// imaginary axis (an undamped chain) only warn: that internal dynamics is bounded for
 /// simple zeros and the seed solves such cases.
 fn check_zero_dynamics(a: &servo_model::Analysis, allow_unstable: bool) -> Result<(), String> {
-    let nmp = servo_model::report::NonMinimumPhase::of(a);
-    let outputs = a.outputs.join(", ");
-    let many = a.outputs.len() > 1;
+    let nmp = servo_model::analysis::NonMinimumPhase::of(a);
+    let output_names = a.model.output_names();
+    let outputs = output_names.join(", ");
+    let many = output_names.len() > 1;
+    let model = a.model.name();
     if !nmp.unstable.is_empty() {
         let largest = nmp
             .unstable
             .iter()
             .map(|z| z[0])
             .fold(f64::NEG_INFINITY, f64::max);
-        let rate = servo_model::report::format_zeros(&[[largest, 0.0]]);
-        let zeros = servo_model::report::format_zeros(&nmp.unstable);
+        let rate = report::format_zeros(&[[largest, 0.0]]);
+        let zeros = report::format_zeros(&nmp.unstable);
         let what = format!(
             "the output{} {outputs} of `{}` {} non-minimum phase at these parameters: unstable zero{} {zeros} (zero dynamics eigenvalues with positive real part)",
             if many { "s" } else { "" },
-            a.model,
+            model,
             if many { "are" } else { "is" },
             if nmp.unstable.len() == 1 { "" } else { "s" },
         );
@@ -279,15 +265,15 @@ fn check_zero_dynamics(a: &servo_model::Analysis, allow_unstable: bool) -> Resul
         eprintln!(
             "warning: the output{} {outputs} of `{}` {} not minimum phase: zero{} on the imaginary axis {} (marginally stable zero dynamics); the solve proceeds, but the internal dynamics of the inverse model does not decay",
             if many { "s" } else { "" },
-            a.model,
+            model,
             if many { "are" } else { "is" },
             if nmp.marginal.len() == 1 { "" } else { "s" },
-            servo_model::report::format_zeros(&nmp.marginal)
+            report::format_zeros(&nmp.marginal)
         );
     } else if a.minimum_phase.is_none() && a.internal_dynamics_dim > 0 {
         eprintln!(
             "warning: whether the zero dynamics of `{}` is stable was left undecided by the analysis (see `servo analyze`); the solve proceeds",
-            a.model
+            model
         );
     }
     Ok(())
@@ -304,18 +290,18 @@ fn finish(args: &Args, csv: &str) -> Result<(), String> {
 }
 
 /// One smoothstep per output, in the model's output order.
-fn parse_trajectories(model: &mut Model, specs: &[String]) -> Result<Vec<Smoothstep>, String> {
+fn parse_trajectories(model: &Model, specs: &[String]) -> Result<Vec<Smoothstep>, String> {
     let mut by_name: HashMap<String, Smoothstep> = HashMap::new();
     for spec in specs {
         let (name, rest) = spec.split_once('=').ok_or_else(|| {
             format!("error: `--traj {spec}`: expected OUTPUT=smoothstep(z0,z1,t0,tf,s)")
         })?;
         let name = name.trim();
-        if !model.outputs.iter().any(|o| o.name == name) {
-            let names: Vec<&str> = model.outputs.iter().map(|o| o.name.as_str()).collect();
+        if !model.outputs().iter().any(|o| o.name == name) {
+            let names: Vec<&str> = model.outputs().iter().map(|o| o.name.as_str()).collect();
             return Err(format!(
                 "error: `--traj {spec}`: model `{}` has no output `{name}` (its outputs: {})",
-                model.name,
+                model.name(),
                 names.join(", ")
             ));
         }
@@ -333,11 +319,8 @@ fn parse_trajectories(model: &mut Model, specs: &[String]) -> Result<Vec<Smooths
         }
         let mut v = [0.0; 4];
         for (slot, text) in v.iter_mut().zip(&parts[..4]) {
-            let e = servo_model::constant_value(&mut model.cas, text)
+            *slot = servo_model::constant_number(text)
                 .map_err(|e| format!("error: `--traj {spec}`: `{text}`: {e}"))?;
-            *slot = model.cas.eval_constant(e).ok_or_else(|| {
-                format!("error: `--traj {spec}`: `{text}` is not a finite number")
-            })?;
         }
         let s: usize = parts[4].parse().map_err(|_| {
             format!(
@@ -352,7 +335,7 @@ fn parse_trajectories(model: &mut Model, specs: &[String]) -> Result<Vec<Smooths
         }
     }
     let mut out = Vec::new();
-    for o in &model.outputs {
+    for o in model.outputs() {
         match by_name.remove(&o.name) {
             Some(t) => out.push(t),
             None => {
@@ -366,71 +349,21 @@ fn parse_trajectories(model: &mut Model, specs: &[String]) -> Result<Vec<Smooths
     Ok(out)
 }
 
-/// The CSV columns of DESIGN.md and how each is obtained from a solution row.
-struct Table {
-    names: Vec<String>,
-    sources: Vec<Source>,
+/// The CSV columns of DESIGN.md, read from a solution row through the compiled formulation.
+struct Table<'a> {
+    compiled: &'a Compiled,
 }
 
-enum Source {
-    Unknown(usize),
-    /// A recovered variable, evaluated from the unknowns, k and the parameters.
-    Expr(Box<Recovered>),
-    Missing,
-}
-
-/// An expression with what it needs to be evaluated.
-struct Recovered {
-    cas: servo_cas::Cas,
-    expr: servo_cas::ExprId,
-    unknowns: Vec<Symbol>,
-    known: Vec<Symbol>,
-    params: HashMap<Symbol, f64>,
-}
-
-impl Table {
-    fn new(
-        model: &mut Model,
-        form: &Formulation,
-        overrides: &HashMap<Symbol, servo_cas::ExprId>,
-    ) -> Table {
-        let values = model.parameter_values(overrides);
-        let params: HashMap<Symbol, f64> = values
-            .iter()
-            .filter_map(|(s, e)| model.cas.eval_constant(*e).map(|v| (*s, v)))
-            .collect();
-        let lambdas: Vec<Symbol> = model.multiplier_symbols();
-        let mut columns: Vec<Symbol> = model.coordinates.clone();
-        columns.extend(&model.velocities);
-        columns.extend(&model.states);
-        columns.extend(&model.inputs);
-        columns.extend(&lambdas);
-        let mut names = vec!["t".to_owned()];
-        let mut sources = Vec::new();
-        for c in columns {
-            names.push(model.cas.symbol_name(c).to_owned());
-            let source = if let Some(i) = form.unknowns.iter().position(|u| *u == c) {
-                Source::Unknown(i)
-            } else if let Some((_, e)) = form.recovered.iter().find(|(s, _)| *s == c) {
-                Source::Expr(Box::new(Recovered {
-                    cas: model.cas.clone(),
-                    expr: *e,
-                    unknowns: form.unknowns.clone(),
-                    known: form.known.clone(),
-                    params: params.clone(),
-                }))
-            } else {
-                Source::Missing
-            };
-            sources.push(source);
-        }
-        names.push("newton_iterations".into());
-        names.push("residual_norm".into());
-        Table { names, sources }
+impl<'a> Table<'a> {
+    fn new(compiled: &'a Compiled) -> Table<'a> {
+        Table { compiled }
     }
 
     fn header(&self, condition: bool) -> String {
-        let mut s = self.names.join(",");
+        let mut names = vec!["t"];
+        names.extend(self.compiled.variables.iter().map(|(n, _)| n.as_str()));
+        names.extend(["newton_iterations", "residual_norm"]);
+        let mut s = names.join(",");
         if condition {
             s.push_str(",condition_number");
         }
@@ -450,17 +383,7 @@ impl Table {
         kappa: Option<f64>,
     ) {
         let _ = write!(out, "{}", number(t));
-        for s in &self.sources {
-            let v = match s {
-                Source::Unknown(i) => w[*i],
-                Source::Expr(r) => {
-                    let mut env = r.params.clone();
-                    env.extend(r.unknowns.iter().copied().zip(w.iter().copied()));
-                    env.extend(r.known.iter().copied().zip(k.iter().copied()));
-                    r.cas.eval(r.expr, &env).unwrap_or(f64::NAN)
-                }
-                Source::Missing => f64::NAN,
-            };
+        for v in self.compiled.eval_variables(t, w, k) {
             let _ = write!(out, ",{}", number(v));
         }
         let _ = write!(out, ",{iterations},{residual:e}");
@@ -484,12 +407,11 @@ fn number(v: f64) -> String {
 /// Feed the computed input into the forward model and report how closely the outputs
 /// follow z_d (seed Sect. 3.3: a DAE solver may return a wrong solution without notice).
 fn verify(
-    model: &mut Model,
-    overrides: &HashMap<Symbol, servo_cas::ExprId>,
+    model: &Model,
     table: &crate::simulate::Csv,
     trajectories: &[Smoothstep],
 ) -> Result<(), String> {
-    let (sim, error) = crate::forward::simulate_table(model, overrides, table, "the solution", 4)?;
+    let (sim, error) = crate::forward::simulate_table(model, table, "the solution", 4)?;
     let mut worst: f64 = 0.0;
     let mut zd = [0.0];
     for (tk, _, z) in &sim.rows {
@@ -541,7 +463,7 @@ fn plot_solution(
     };
     let mut zd = [0.0];
     let reference: Vec<(String, Vec<(f64, f64)>)> = model
-        .outputs
+        .outputs()
         .iter()
         .zip(trajectories)
         .map(|(o, tr)| {
@@ -565,13 +487,13 @@ fn plot_solution(
         Panel {
             title: "Coordinates".into(),
             y_label: "y".into(),
-            series: series(&model.names(&model.coordinates)),
+            series: series(&model.names(model.coordinates())),
         },
         Panel {
             title: "Computed input".into(),
             y_label: "u".into(),
-            series: series(&model.names(&model.inputs)),
+            series: series(&model.names(model.inputs())),
         },
     ];
-    crate::plot::write_svg(path, &format!("{}: inverse model", model.name), &panels)
+    crate::plot::write_svg(path, &format!("{}: inverse model", model.name()), &panels)
 }

@@ -17,7 +17,7 @@ use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
 use servo_cas::CasError;
-use servo_model::{AnalysisError, FormulationError, Kind, Model};
+use servo_model::{AnalysisError, FormulationError, FormulationKind, Model};
 
 /// A model that swells: its name, source and `const` overrides.
 struct Case {
@@ -100,24 +100,23 @@ fn timed<T>(f: impl FnOnce() -> T) -> (T, Duration) {
     (out, start.elapsed())
 }
 
-fn stages(model: &mut Model) -> Vec<Stage> {
+fn stages(model: &Model) -> Vec<Stage> {
     let mut out = Vec::new();
-    let none = HashMap::new();
-    let (r, time) = timed(|| servo_model::analyze(model, &none));
+    let (r, time) = timed(|| servo_model::analyze(model));
     out.push(Stage {
         name: "analyze".into(),
         work: r.as_ref().err().and_then(analysis_work),
         outcome: r.map(|_| "ok".into()).unwrap_or_else(|e| short(&e)),
         time,
     });
-    let (r, time) = timed(|| servo_model::relative_degree(model, &none));
+    let (r, time) = timed(|| servo_model::relative_degree(model));
     out.push(Stage {
         name: "relative_degree".into(),
         work: r.as_ref().err().and_then(analysis_work),
         outcome: r.map(|_| "ok".into()).unwrap_or_else(|e| short(&e)),
         time,
     });
-    for kind in Kind::ALL {
+    for kind in FormulationKind::ALL {
         let (r, time) = timed(|| servo_model::formulate(model, kind));
         let work = match &r {
             Err(FormulationError::Analysis(e)) => analysis_work(e),
@@ -134,7 +133,7 @@ fn stages(model: &mut Model) -> Vec<Stage> {
             time,
         });
         if let Ok(f) = r {
-            let (r, time) = timed(|| servo_model::tape::build(model, &f, &none));
+            let (r, time) = timed(|| servo_model::Compiled::new(f));
             out.push(Stage {
                 name: format!("tape {}", kind.as_str()),
                 outcome: r.map(|_| "ok".into()).unwrap_or_else(|e| short(&e)),
@@ -186,10 +185,10 @@ fn main() {
                 std::process::exit(1);
             }
         };
-        model.cas.set_work_limit(limit);
+        model = model.with_work_limit(limit);
         println!("\n{name}: compiled in {compile_time:.2?}");
         let mut total = compile_time;
-        for s in stages(&mut model) {
+        for s in stages(&model) {
             total += s.time;
             let work = match s.work {
                 Some(w) => {
@@ -232,24 +231,15 @@ fn main() {
     models_needs();
 }
 
-/// Whether `stage` passes with the budget `limit` on a fresh copy of `model` (the memo tables
-/// of an arena that already ran it would make it cheaper).
-fn passes(model: &Model, limit: u64, stage: &dyn Fn(&mut Model) -> Result<(), String>) -> bool {
-    let mut m = model.clone();
-    m.cas.set_work_limit(limit);
-    m.cas.reset_work();
-    stage(&mut m).is_ok()
-}
-
-/// The smallest budget `stage` passes with, `None` if not even the default.
-fn needed(model: &Model, stage: &dyn Fn(&mut Model) -> Result<(), String>) -> Option<u64> {
+/// The smallest budget `passes` accepts, `None` if not even the default.
+fn needed(passes: &dyn Fn(u64) -> bool) -> Option<u64> {
     let (mut lo, mut hi) = (0u64, servo_cas::DEFAULT_WORK_LIMIT);
-    if !passes(model, hi, stage) {
+    if !passes(hi) {
         return None;
     }
     while hi - lo > 1 {
         let mid = lo + (hi - lo) / 2;
-        if passes(model, mid, stage) {
+        if passes(mid) {
             hi = mid;
         } else {
             lo = mid;
@@ -258,47 +248,36 @@ fn needed(model: &Model, stage: &dyn Fn(&mut Model) -> Result<(), String>) -> Op
     Some(hi)
 }
 
-/// The stages of one model with what each needs: (stage, budget needed).
+/// The stages of one model with what each needs: (stage, budget needed). Every trial runs
+/// on a fresh copy (the memo tables of an arena that already ran a stage would make it
+/// cheaper).
 fn needs(model: &Model) -> Vec<(String, Option<u64>)> {
-    let none = HashMap::new();
+    let at = |limit: u64| model.with_work_limit(limit);
     let mut out = vec![
         (
             "analyze".to_string(),
-            needed(model, &|m| {
-                servo_model::analyze(m, &HashMap::new())
-                    .map(|_| ())
-                    .map_err(|e| e.to_string())
-            }),
+            needed(&|limit| servo_model::analyze(&at(limit)).is_ok()),
         ),
         (
             "relative_degree".to_string(),
-            needed(model, &|m| {
-                servo_model::relative_degree(m, &HashMap::new())
-                    .map(|_| ())
-                    .map_err(|e| e.to_string())
-            }),
+            needed(&|limit| servo_model::relative_degree(&at(limit)).is_ok()),
         ),
     ];
-    for kind in Kind::ALL {
-        let mut m = model.clone();
-        let Ok(form) = servo_model::formulate(&mut m, kind) else {
+    for kind in FormulationKind::ALL {
+        let Ok(form) = servo_model::formulate(model, kind) else {
             continue;
         };
         out.push((
             format!("formulate {}", kind.as_str()),
-            needed(model, &|m| {
-                servo_model::formulate(m, kind)
-                    .map(|_| ())
-                    .map_err(|e| e.to_string())
-            }),
+            needed(&|limit| servo_model::formulate(&at(limit), kind).is_ok()),
         ));
-        // The tape on the arena that built the formulation, as the CLI does.
+        // The programs compiled from the formulation, as the CLI does.
         out.push((
             format!("tape {}", kind.as_str()),
-            needed(&m, &|m| {
-                servo_model::tape::build(m, &form, &none)
-                    .map(|_| ())
-                    .map_err(|e| e.to_string())
+            needed(&|limit| {
+                let mut f = form.clone();
+                f.cas.set_work_limit(limit);
+                servo_model::Compiled::new(f).is_ok()
             }),
         ));
     }

@@ -19,7 +19,7 @@ fn main() {
             Err(d) => println!("f = {f}: lower {:.3} s, error: {d}", t1.as_secs_f64()),
             Ok(models) => {
                 let t2 = Instant::now();
-                let a = servo_model::analyze(&models[0], &HashMap::new());
+                let a = servo_model::analyze(&models[0]);
                 println!(
                     "f = {f}: lower {:.3} s, analyze {:.3} s ({})",
                     t1.as_secs_f64(),

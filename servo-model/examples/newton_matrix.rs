@@ -22,13 +22,13 @@ fn main() {
             std::process::exit(1);
         }
     };
-    for mut model in models {
-        let (forms, missing) = servo_model::available(&mut model);
+    for model in models {
+        let (forms, missing) = servo_model::available(&model);
         for f in forms {
-            print!("{}", servo_model::formulation::describe(&mut model, &f));
+            print!("{}", f.describe());
         }
         for (k, why) in missing {
-            println!("{} / {}: {why}\n", model.name, k.as_str());
+            println!("{} / {}: {why}\n", model.name(), k.as_str());
         }
     }
 }

@@ -1,37 +1,42 @@
 //! servo-model: the model compiler of servo.
 //!
-//! Stages, each a module whose types say what it guarantees (STYLE.md, after thiserror):
-//! parse ([`parser`], a spanned [`ast`] and all errors as [`Diagnostics`]) → lower (names
-//! resolved, expressions built in the CAS) → validate → analyse → formulate → emit.
+//! Stages with one job each, every one a module whose input and output types say what it
+//! guarantees (STYLE.md, after thiserror):
 //!
-//! Emission goes through [`compiled`]: one set of straight-line programs per formulation,
-//! parameter-only subexpressions hoisted out, rendered as Rust ([`emit`], the macro's
-//! [`expand`]) or lowered to the run-time [`tape`].
+//! - [`front`]: DSL tokens → spanned AST ([`front::parser`]) → a valid [`Model`] (names
+//!   resolved, constants evaluated, expressions built and checked, all errors collected as
+//!   [`Diagnostics`]);
+//! - [`mechanics`]: energies → M, q, B by Lagrange's equations, and `q + C_gᵀλ + B u`;
+//! - [`analysis`]: P, realization, relative degree, index, internal and zero dynamics, as
+//!   values; [`report`] turns them into text;
+//! - [`formulation`]: the original, projected, substituted, extended (index-1) and forward
+//!   DAEs with their Jacobians;
+//! - [`backend`]: each formulation [`Compiled`] once into straight-line programs (the whole
+//!   numeric contract), rendered as Rust or lowered to the run-time tape;
+//! - [`pipeline`]: model → artifacts (analysis, formulations, compiled programs), for the
+//!   macro ([`expand`]), the CLI and the tests alike.
+//!
+//! Data flows one way; a [`Model`] is never mutated once built (each stage derives in its own
+//! copy of the model's CAS arena), and no module depends on a later stage.
 
 pub mod analysis;
-pub mod ast;
-pub mod compiled;
+pub mod backend;
 pub mod diagnostic;
-pub mod emit;
 pub mod expand;
-pub mod extended;
 pub mod formulation;
-pub mod lower;
+pub mod front;
+pub mod mechanics;
 pub mod model;
-pub mod parser;
+pub mod pipeline;
 pub mod report;
-pub mod sparse;
-pub mod stub;
-pub mod tape;
 
-pub use analysis::{
-    Analysis, AnalysisError, Realization, add_symbolic_transfer_function, analyze, coupling_matrix,
-    relative_degree, transfer_function,
-};
+pub use analysis::{Analysis, AnalysisError, Warning, analyze, relative_degree};
+pub use backend::compiled::{CompileError, Compiled, Source};
 pub use diagnostic::{Diagnostic, Diagnostics};
-pub use emit::{EmitError, codegen_source, emit_model};
-pub use formulation::{Formulation, FormulationError, Kind, available, formulate};
-pub use lower::{LOWERING_WORK_LIMIT, compile_source, constant_value, lower};
-pub use model::{Form, Model, Output, Parameter};
-pub use parser::{parse_expression, parse_models, parse_source};
+pub use formulation::{Formulation, FormulationError, FormulationKind, available, formulate};
+pub use front::parser::{parse_expression, parse_models, parse_source};
+pub use front::{LOWERING_WORK_LIMIT, compile_source, constant_number, lower};
+pub use model::{Form, Model, Output, Parameter, ParameterError};
+pub use pipeline::{Artifacts, PipelineError, artifacts, codegen_source, compile, emit, tape};
 pub use report::text_report;
+pub use servo_runtime::Realization;

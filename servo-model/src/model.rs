@@ -9,24 +9,31 @@
 //! z = z(y, w)                                        (outputs)
 //! ```
 //!
-//! **Invariants** (established by lowering, relied on by analysis and formulations): `M` is
+//! **Invariants** (established by the front end, relied on by every later stage): `M` is
 //! n×n and does not depend on v or u; `q` has n entries and no inputs; `B` is n×m and
 //! depends on y only; `f` is affine in u; outputs depend on y and w only; as many outputs as
-//! inputs; every expression is defined (no division by a constant zero).
+//! inputs; every expression is defined (no division by a constant zero); every parameter has
+//! a finite value.
+//!
+//! A `Model` is never mutated once built: its fields are private, and a stage that needs to
+//! derive new expressions works on its own copy of the arena ([`Model::cas`] cloned). Other
+//! parameter values, another name or another work budget give a *new* model
+//! ([`Model::with_parameters`], [`Model::renamed`], [`Model::with_work_limit`]).
 
 use std::collections::HashMap;
 
 use servo_cas::{Cas, ExprId, Matrix, Symbol};
 
-/// A named constant with its default value, kept exact (`pi/4`, `0.1` = 1/10).
+/// A named constant with its value, kept exact (`pi/4`, `0.1` = 1/10).
 #[derive(Debug, Clone)]
 pub struct Parameter {
     /// The name as written.
     pub name: String,
     /// Its symbol in the model's CAS.
     pub symbol: Symbol,
-    /// The default value, a constant expression.
-    pub default: ExprId,
+    /// The value the model is taken at: the declared default unless
+    /// [`Model::with_parameters`] set another; a constant expression.
+    pub value: ExprId,
 }
 
 /// A named output `z = expr(y, w)`.
@@ -49,46 +56,211 @@ pub enum Form {
     FirstOrder,
 }
 
-/// A lowered model.
+/// A lowered, valid model (see the module documentation for what "valid" guarantees).
 #[derive(Debug, Clone)]
 pub struct Model {
-    /// The model's name.
-    pub name: String,
-    /// Its `///` doc comment lines.
-    pub doc: Vec<String>,
-    /// The arena every expression of the model lives in.
-    pub cas: Cas,
-    /// The time `t`.
-    pub time: Symbol,
-    /// Parameters in declaration order.
-    pub parameters: Vec<Parameter>,
-    /// Structural sizes as used (after `--const` overrides), in declaration order.
-    pub consts: Vec<(String, i64)>,
-    /// How the mechanical part was written.
-    pub form: Form,
-    /// Coordinates y (indexed ones expanded: `x[1]`, `x[2]`, …).
-    pub coordinates: Vec<Symbol>,
-    /// Velocities v = ẏ, named `der(x1)`, one per coordinate.
-    pub velocities: Vec<Symbol>,
-    /// First-order states w.
-    pub states: Vec<Symbol>,
-    /// Inputs u.
-    pub inputs: Vec<Symbol>,
-    /// Outputs z, as many as inputs.
-    pub outputs: Vec<Output>,
-    /// M(y, t), n×n.
-    pub mass_matrix: Matrix,
-    /// q(y, v, w, t), n entries.
-    pub forces: Vec<ExprId>,
-    /// B(y), n×m.
-    pub input_matrix: Matrix,
-    /// c_g(y), one entry per constraint (one multiplier each).
-    pub constraints: Vec<ExprId>,
-    /// f(y, v, w, u, t), one entry per state: ẇ = f.
-    pub dynamics: Vec<ExprId>,
+    name: String,
+    doc: Vec<String>,
+    cas: Cas,
+    time: Symbol,
+    parameters: Vec<Parameter>,
+    consts: Vec<(String, i64)>,
+    form: Form,
+    coordinates: Vec<Symbol>,
+    velocities: Vec<Symbol>,
+    states: Vec<Symbol>,
+    inputs: Vec<Symbol>,
+    multipliers: Vec<Symbol>,
+    outputs: Vec<Output>,
+    mass_matrix: Matrix,
+    forces: Vec<ExprId>,
+    input_matrix: Matrix,
+    constraints: Vec<ExprId>,
+    dynamics: Vec<ExprId>,
 }
 
+/// The pieces of a [`Model`], as the front end builds them (nothing else constructs one).
+#[derive(Debug)]
+pub(crate) struct ModelParts {
+    pub(crate) name: String,
+    pub(crate) doc: Vec<String>,
+    pub(crate) cas: Cas,
+    pub(crate) time: Symbol,
+    pub(crate) parameters: Vec<Parameter>,
+    pub(crate) consts: Vec<(String, i64)>,
+    pub(crate) form: Form,
+    pub(crate) coordinates: Vec<Symbol>,
+    pub(crate) velocities: Vec<Symbol>,
+    pub(crate) states: Vec<Symbol>,
+    pub(crate) inputs: Vec<Symbol>,
+    pub(crate) multipliers: Vec<Symbol>,
+    pub(crate) outputs: Vec<Output>,
+    pub(crate) mass_matrix: Matrix,
+    pub(crate) forces: Vec<ExprId>,
+    pub(crate) input_matrix: Matrix,
+    pub(crate) constraints: Vec<ExprId>,
+    pub(crate) dynamics: Vec<ExprId>,
+}
+
+/// Why [`Model::with_parameters`] refused a value.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ParameterError {
+    /// The model has no parameter of this name.
+    Unknown {
+        /// The name given.
+        name: String,
+        /// The model's parameters, in declaration order.
+        known: Vec<String>,
+    },
+    /// The same parameter was given twice.
+    Duplicate(String),
+    /// The value is not a finite constant expression.
+    Value {
+        /// The parameter.
+        name: String,
+        /// What is wrong with the value.
+        message: String,
+    },
+}
+
+impl std::fmt::Display for ParameterError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ParameterError::Unknown { name, known } => write!(
+                f,
+                "no parameter `{name}` (the parameters: {})",
+                if known.is_empty() {
+                    "none".to_owned()
+                } else {
+                    known.join(", ")
+                }
+            ),
+            ParameterError::Duplicate(name) => {
+                write!(f, "the parameter `{name}` is given twice")
+            }
+            ParameterError::Value { message, .. } => f.write_str(message),
+        }
+    }
+}
+
+impl std::error::Error for ParameterError {}
+
 impl Model {
+    /// The model made of `parts` (the front end has checked them).
+    pub(crate) fn from_parts(parts: ModelParts) -> Model {
+        Model {
+            name: parts.name,
+            doc: parts.doc,
+            cas: parts.cas,
+            time: parts.time,
+            parameters: parts.parameters,
+            consts: parts.consts,
+            form: parts.form,
+            coordinates: parts.coordinates,
+            velocities: parts.velocities,
+            states: parts.states,
+            inputs: parts.inputs,
+            multipliers: parts.multipliers,
+            outputs: parts.outputs,
+            mass_matrix: parts.mass_matrix,
+            forces: parts.forces,
+            input_matrix: parts.input_matrix,
+            constraints: parts.constraints,
+            dynamics: parts.dynamics,
+        }
+    }
+
+    /// The model's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Its `///` doc comment lines.
+    pub fn doc(&self) -> &[String] {
+        &self.doc
+    }
+
+    /// The arena every expression of the model lives in. Clone it to derive more.
+    pub fn cas(&self) -> &Cas {
+        &self.cas
+    }
+
+    /// The time `t`.
+    pub fn time(&self) -> Symbol {
+        self.time
+    }
+
+    /// Parameters in declaration order, with the values the model is taken at.
+    pub fn parameters(&self) -> &[Parameter] {
+        &self.parameters
+    }
+
+    /// Structural sizes as used (after `--const` overrides), in declaration order.
+    pub fn consts(&self) -> &[(String, i64)] {
+        &self.consts
+    }
+
+    /// How the mechanical part was written.
+    pub fn form(&self) -> Form {
+        self.form
+    }
+
+    /// Coordinates y (indexed ones expanded: `x[1]`, `x[2]`, …).
+    pub fn coordinates(&self) -> &[Symbol] {
+        &self.coordinates
+    }
+
+    /// Velocities v = ẏ, named `der(x1)`, one per coordinate.
+    pub fn velocities(&self) -> &[Symbol] {
+        &self.velocities
+    }
+
+    /// First-order states w.
+    pub fn states(&self) -> &[Symbol] {
+        &self.states
+    }
+
+    /// Inputs u.
+    pub fn inputs(&self) -> &[Symbol] {
+        &self.inputs
+    }
+
+    /// The Lagrange multipliers λ (`lambda1`, `lambda2`, …), one per geometric constraint:
+    /// the names every formulation, the analysis and the CSV use.
+    pub fn multipliers(&self) -> &[Symbol] {
+        &self.multipliers
+    }
+
+    /// Outputs z, as many as inputs.
+    pub fn outputs(&self) -> &[Output] {
+        &self.outputs
+    }
+
+    /// M(y, t), n×n.
+    pub fn mass_matrix(&self) -> &Matrix {
+        &self.mass_matrix
+    }
+
+    /// q(y, v, w, t), n entries.
+    pub fn forces(&self) -> &[ExprId] {
+        &self.forces
+    }
+
+    /// B(y), n×m.
+    pub fn input_matrix(&self) -> &Matrix {
+        &self.input_matrix
+    }
+
+    /// c_g(y), one entry per constraint (one multiplier each).
+    pub fn constraints(&self) -> &[ExprId] {
+        &self.constraints
+    }
+
+    /// f(y, v, w, u, t), one entry per state: ẇ = f.
+    pub fn dynamics(&self) -> &[ExprId] {
+        &self.dynamics
+    }
+
     /// The symbol's name (`x[1]`, `der(s1)`, `alpha`).
     pub fn name_of(&self, s: Symbol) -> &str {
         self.cas.symbol_name(s)
@@ -102,53 +274,118 @@ impl Model {
             .collect()
     }
 
+    /// The output names, in order.
+    pub fn output_names(&self) -> Vec<String> {
+        self.outputs.iter().map(|o| o.name.clone()).collect()
+    }
+
     /// The parameter named `name`.
     pub fn parameter(&self, name: &str) -> Option<&Parameter> {
         self.parameters.iter().find(|p| p.name == name)
     }
 
-    /// Parameter values: the defaults, with `overrides` (symbol → constant) replacing some.
-    pub fn parameter_values(&self, overrides: &HashMap<Symbol, ExprId>) -> HashMap<Symbol, ExprId> {
+    /// The parameter values as numbers, in declaration order (all finite: the front end
+    /// and [`Model::with_parameters`] refuse others).
+    pub fn parameter_numbers(&self) -> Vec<f64> {
         self.parameters
             .iter()
-            .map(|p| {
-                (
-                    p.symbol,
-                    overrides.get(&p.symbol).copied().unwrap_or(p.default),
-                )
-            })
+            .map(|p| self.cas.eval_constant(p.value).unwrap_or(f64::NAN))
             .collect()
     }
 
-    /// The multiplier symbols `lambda1`, `lambda2`, … (one per geometric constraint), the
-    /// names every formulation, the analysis and the CSV use.
-    pub fn multiplier_symbols(&mut self) -> Vec<Symbol> {
-        (1..=self.constraints.len())
-            .map(|i| self.cas.symbol(&format!("lambda{i}")))
-            .collect()
+    /// The same model taken at other parameter values: `(name, exact constant expression)`
+    /// pairs such as `("alpha", "pi/4")`; the others keep their values. Every value must be a
+    /// finite constant (numbers, `pi`, arithmetic, the functions).
+    pub fn with_parameters(&self, values: &[(&str, &str)]) -> Result<Model, ParameterError> {
+        let mut m = self.clone();
+        let mut given: Vec<&str> = Vec::new();
+        for (name, text) in values {
+            let name = name.trim();
+            if given.contains(&name) {
+                return Err(ParameterError::Duplicate(name.to_owned()));
+            }
+            given.push(name);
+            let Some(i) = m.parameters.iter().position(|p| p.name == name) else {
+                return Err(ParameterError::Unknown {
+                    name: name.to_owned(),
+                    known: m.parameters.iter().map(|p| p.name.clone()).collect(),
+                });
+            };
+            let value = crate::front::constant_value(&mut m.cas, text).map_err(|message| {
+                ParameterError::Value {
+                    name: name.to_owned(),
+                    message,
+                }
+            })?;
+            if !m.cas.eval_constant(value).is_some_and(f64::is_finite) {
+                return Err(ParameterError::Value {
+                    name: name.to_owned(),
+                    message: format!("`{}` is not a finite number", text.trim()),
+                });
+            }
+            m.parameters[i].value = value;
+        }
+        Ok(m)
     }
 
-    /// Number of Lagrange multipliers (one per geometric constraint).
-    pub fn multipliers(&self) -> usize {
-        self.constraints.len()
+    /// The same model under another name (the macro's `name = TypeName`).
+    pub fn renamed(&self, name: &str) -> Model {
+        let mut m = self.clone();
+        m.name = name.to_owned();
+        m
     }
 
-    /// The same model with every parameter replaced by its value: the form the analysis
-    /// works on ("at given parameter values").
-    pub fn at_values(&self, values: &HashMap<Symbol, ExprId>) -> Model {
+    /// The same model with another CAS work budget for the stages that follow
+    /// (`servo_cas::DEFAULT_WORK_LIMIT` by default): each stage gets this budget anew.
+    pub fn with_work_limit(&self, limit: u64) -> Model {
+        let mut m = self.clone();
+        m.cas.set_work_limit(limit);
+        m
+    }
+
+    /// Every parameter replaced by its value: the model the analysis and the extended form
+    /// work on ("at given parameter values"). Its arena extends this one's, so every id of
+    /// this model stays valid in it.
+    pub fn at_parameter_values(&self) -> Model {
+        self.at_values_of(|_| true)
+    }
+
+    /// The parameters for which `fixed(name)` holds replaced by their values, the others
+    /// left symbolic.
+    pub fn at_values_of(&self, fixed: impl Fn(&str) -> bool) -> Model {
+        let values: HashMap<Symbol, ExprId> = self
+            .parameters
+            .iter()
+            .filter(|p| fixed(&p.name))
+            .map(|p| (p.symbol, p.value))
+            .collect();
         let mut m = self.clone();
         let cas = &mut m.cas;
-        m.mass_matrix = cas.mat_substitute(&self.mass_matrix, values);
-        m.input_matrix = cas.mat_substitute(&self.input_matrix, values);
+        m.mass_matrix = cas.mat_substitute(&self.mass_matrix, &values);
+        m.input_matrix = cas.mat_substitute(&self.input_matrix, &values);
         let sub = |cas: &mut Cas, v: &[ExprId]| -> Vec<ExprId> {
-            v.iter().map(|e| cas.substitute(*e, values)).collect()
+            v.iter().map(|e| cas.substitute(*e, &values)).collect()
         };
         m.forces = sub(cas, &self.forces);
         m.constraints = sub(cas, &self.constraints);
         m.dynamics = sub(cas, &self.dynamics);
         for o in &mut m.outputs {
-            o.expr = cas.substitute(o.expr, values);
+            o.expr = cas.substitute(o.expr, &values);
         }
         m
+    }
+
+    /// The same model with its arena replaced by `cas`, an extension of it (a stage's scratch
+    /// arena: every id of this model is valid there, and the stage's results live in it).
+    pub(crate) fn with_arena(mut self, cas: Cas) -> Model {
+        self.cas = cas;
+        self
+    }
+
+    /// A private copy of the arena with a fresh work budget, for one stage to derive in.
+    pub(crate) fn scratch(&self) -> Cas {
+        let mut cas = self.cas.clone();
+        cas.reset_work();
+        cas
     }
 }

@@ -8,7 +8,7 @@ use servo_model::{Realization, analyze, compile_source};
 fn analysis(src: &str) -> servo_model::Analysis {
     let models = compile_source(src, &HashMap::new())
         .unwrap_or_else(|d| panic!("{}", d.render("test", src)));
-    analyze(&models[0], &HashMap::new()).expect("analysis")
+    analyze(&models[0]).expect("analysis")
 }
 
 /// Three unit masses in a free chain (springs k between neighbours), F1 on mass 1, F2 on
@@ -33,7 +33,7 @@ model ThreeMasses {
     );
     assert_eq!(a.p_rank, 1);
     assert_eq!(a.realization, Realization::Mixed);
-    assert_eq!(a.p, [["1", "0"], ["0", "0"]]);
+    assert_eq!(servo_model::report::p_entries(&a), [["1", "0"], ["0", "0"]]);
     assert_eq!(a.relative_degree, Some(vec![2, 4]));
     assert_eq!(a.dae_index, 5);
     assert_eq!(a.internal_dynamics_dim, 0);
@@ -60,7 +60,11 @@ model Singular {
     assert_eq!(a.relative_degree, None);
     assert_eq!(a.dae_index, 3);
     assert_eq!(a.internal_dynamics_dim, 0);
-    assert!(a.verdict().contains("DAE index 3"), "{}", a.verdict());
+    assert!(
+        servo_model::report::verdict(&a).contains("DAE index 3"),
+        "{}",
+        servo_model::report::verdict(&a)
+    );
 }
 
 /// The planar overhead crane with the load position as outputs, in redundant coordinates
@@ -101,20 +105,20 @@ model CraneMinimal {
         // The load hangs below the trolley: rope force mL g, winch force mL g (sign by
         // orientation), no trolley force.
         let value = |name: &str| {
-            a.equilibrium
+            servo_model::report::equilibrium(&a)
                 .iter()
-                .find(|(n, _)| n == name)
+                .find(|(n, _)| n.as_str() == name)
                 .map(|(_, v)| *v)
         };
         assert!(
             value("F1").is_some_and(|f| f.abs() < 1e-9),
             "{what}: {:?}",
-            a.equilibrium
+            servo_model::report::equilibrium(&a)
         );
         assert!(
             value("F2").is_some_and(|f| (f.abs() - 2.0 * 9.81).abs() < 1e-9),
             "{what}: {:?}",
-            a.equilibrium
+            servo_model::report::equilibrium(&a)
         );
     }
 }

@@ -10,11 +10,8 @@
 use std::collections::{BTreeSet, HashMap};
 use std::path::Path;
 
-use servo_cas::{ExprId, Symbol};
-use servo_model::{
-    Analysis, Model, Realization, analyze, compile_source, constant_value, coupling_matrix,
-    transfer_function,
-};
+use servo_model::analysis::{coupling_matrix, transfer_function};
+use servo_model::{Analysis, Model, Realization, analyze, compile_source};
 
 // ---- helpers ------------------------------------------------------------------------------
 
@@ -37,28 +34,18 @@ fn model_file(name: &str, consts: &[(&str, i64)]) -> Model {
     compile(&src, &format!("models/{name}.servo"), consts)
 }
 
-/// Parameter overrides `name = exact constant` (e.g. `("alpha", "pi/4")`), built in the
-/// model's CAS.
-fn values(model: &mut Model, pairs: &[(&str, &str)]) -> HashMap<Symbol, ExprId> {
-    pairs
-        .iter()
-        .map(|(name, value)| {
-            let symbol = model
-                .parameter(name)
-                .unwrap_or_else(|| panic!("{}: no parameter `{name}`", model.name))
-                .symbol;
-            let v = constant_value(&mut model.cas, value)
-                .unwrap_or_else(|e| panic!("constant `{value}`: {e}"));
-            (symbol, v)
-        })
-        .collect()
+/// The model at the parameter values `pairs` (`name = exact constant`, e.g.
+/// `("alpha", "pi/4")`), the others at their defaults.
+fn at(model: &Model, pairs: &[(&str, &str)]) -> Model {
+    model
+        .with_parameters(pairs)
+        .unwrap_or_else(|e| panic!("{} at {pairs:?}: {e}", model.name()))
 }
 
 /// The analysis at the defaults with `pairs` overriding some parameters.
-fn analysis(model: &mut Model, pairs: &[(&str, &str)]) -> Analysis {
-    let overrides = values(model, pairs);
-    analyze(model, &overrides)
-        .unwrap_or_else(|e| panic!("{} at {pairs:?}: analysis failed: {e}", model.name))
+fn analysis(model: &Model, pairs: &[(&str, &str)]) -> Analysis {
+    analyze(&at(model, pairs))
+        .unwrap_or_else(|e| panic!("{} at {pairs:?}: analysis failed: {e}", model.name()))
 }
 
 /// Collects mismatches of a table so that one run reports all of them.
@@ -124,11 +111,7 @@ impl Row {
         // None of the seed's cases has a rank loss at the equilibrium or a disagreement
         // between the index and the relative degree, or between the zeros and the internal
         // dimension: the analysis must not warn.
-        c.eq(
-            &format!("{what}: warnings"),
-            a.warnings.clone(),
-            Vec::<String>::new(),
-        );
+        c.eq(&format!("{what}: warnings"), a.warnings.clone(), Vec::new());
         if self.internal == 0 {
             c.eq(&format!("{what}: minimum_phase"), a.minimum_phase, None);
         }
@@ -204,27 +187,27 @@ fn check_transfer_function(
     pole_excess: usize,
     what: &str,
 ) {
-    let mut base = model.clone();
-    let v = values(&mut base, subst);
-    let (mut m, tf) =
-        transfer_function(&base, &v).unwrap_or_else(|e| panic!("{what}: transfer function: {e}"));
-    let shown = tf.display(&mut m.cas);
-    let (num, den) = tf.polynomials(&mut m.cas);
+    let fixed: Vec<&str> = subst.iter().map(|(n, _)| *n).collect();
+    let mut tf = transfer_function(&at(model, subst), &fixed)
+        .unwrap_or_else(|e| panic!("{what}: transfer function: {e}"));
+    let shown = servo_model::report::transfer_function(&tf);
+    let (num, den) = tf.polynomials();
     // A vanishing numerator and denominator would pass the cross-multiplication trivially.
     assert!(
-        !m.cas.is_zero(num) && !m.cas.is_zero(den),
+        !tf.cas.is_zero(num) && !tf.cas.is_zero(den),
         "{what}: degenerate G(s) = {shown}"
     );
-    let nr = m.cas.parse(num_ref).expect("reference numerator parses");
-    let dr = m.cas.parse(den_ref).expect("reference denominator parses");
-    let lhs = m.cas.mul2(num, dr);
-    let rhs = m.cas.mul2(nr, den);
-    let diff = m.cas.sub(lhs, rhs);
-    let diff = m.cas.expand(diff).expect("expand the cross-multiplication");
+    let nr = tf.parse(num_ref).expect("reference numerator parses");
+    let dr = tf.parse(den_ref).expect("reference denominator parses");
+    let cas = &mut tf.cas;
+    let lhs = cas.mul2(num, dr);
+    let rhs = cas.mul2(nr, den);
+    let diff = cas.sub(lhs, rhs);
+    let diff = cas.expand(diff).expect("expand the cross-multiplication");
     assert!(
-        m.cas.is_zero(diff),
+        cas.is_zero(diff),
         "{what}: G(s) = {shown} is not ({num_ref}) / ({den_ref}); num·den_ref − num_ref·den = {}",
-        m.cas.print(diff)
+        cas.print(diff)
     );
     let excess = tf.denominator.len() as i64 - tf.numerator.len() as i64;
     assert_eq!(
@@ -272,10 +255,10 @@ fn table_1_mass_on_car() {
     ];
     let mut c = Checks::default();
     for file in ["mass_on_car", "mass_on_car_redundant"] {
-        let mut model = model_file(file, &[]);
+        let model = model_file(file, &[]);
         for (case, alpha, d, row, p) in table {
             let what = format!("Table 1 {case} (alpha = {alpha}, d = {d}), {file}");
-            let a = analysis(&mut model, &[("alpha", alpha), ("d", d)]);
+            let a = analysis(&model, &[("alpha", alpha), ("d", d)]);
             row.check(&mut c, &what, &a);
             let got_p = a.p_numeric.first().and_then(|r| r.first()).copied();
             c.check(
@@ -284,7 +267,11 @@ fn table_1_mass_on_car() {
                 format!("got {:?}, expected [[{p}]]", a.p_numeric),
             );
             let multipliers = if file == "mass_on_car" { 0 } else { 1 };
-            c.eq(&format!("{what}: multipliers"), a.multipliers, multipliers);
+            c.eq(
+                &format!("{what}: multipliers"),
+                a.model.multipliers().len(),
+                multipliers,
+            );
         }
     }
     c.finish("Table 1");
@@ -299,38 +286,37 @@ fn table_1_mass_on_car() {
 #[test]
 fn eq_4_6_coupling_matrix_symbolic() {
     for file in ["mass_on_car", "mass_on_car_redundant"] {
-        let mut model = model_file(file, &[]);
-        let p = coupling_matrix(&mut model).expect("P");
+        let model = model_file(file, &[]);
+        let mut cas = model.cas().clone();
+        let p = coupling_matrix(&model, &mut cas).expect("P");
         assert_eq!((p.rows(), p.cols()), (1, 1), "{file}: P is 1×1");
-        let expected = model
-            .cas
-            .parse("sin(alpha)^2/(m1 + m2*sin(alpha)^2)")
-            .unwrap();
+        let expected = cas.parse("sin(alpha)^2/(m1 + m2*sin(alpha)^2)").unwrap();
         let got = p.get(0, 0);
         assert!(
-            model.cas.equivalent(got, expected),
+            cas.equivalent(got, expected),
             "Eq. 4.6, {file}: P = {} is not sin(alpha)^2/(m1 + m2*sin(alpha)^2)",
-            model.cas.print(got)
+            cas.print(got)
         );
     }
 
-    let mut model = model_file("mass_on_car_extended", &[]);
-    let p = coupling_matrix(&mut model.clone()).expect("P");
+    let model = model_file("mass_on_car_extended", &[]);
+    let mut cas = model.cas().clone();
+    let p = coupling_matrix(&model, &mut cas).expect("P");
     let e = p.get(0, 0);
     assert!(
-        model.cas.is_zero(e),
+        cas.is_zero(e),
         "Sect. 4.2: P of the extended mass-on-car with symbolic alpha is {}, expected 0",
-        model.cas.print(e)
+        cas.print(e)
     );
     for alpha in ["pi/2", "pi/4", "0"] {
-        let v = values(&mut model, &[("alpha", alpha)]);
-        let mut at = model.at_values(&v);
-        let p = coupling_matrix(&mut at).expect("P");
+        let at = at(&model, &[("alpha", alpha)]).at_parameter_values();
+        let mut cas = at.cas().clone();
+        let p = coupling_matrix(&at, &mut cas).expect("P");
         let e = p.get(0, 0);
         assert!(
-            at.cas.is_zero(e),
+            cas.is_zero(e),
             "Sect. 4.2: P of the extended mass-on-car at alpha = {alpha} is {}, expected 0",
-            at.cas.print(e)
+            cas.print(e)
         );
     }
 }
@@ -361,12 +347,12 @@ fn table_4_extended_mass_on_car() {
     // The seed's rows give the internal dimension 3, 2, 3, 2, 2, "flat": check the table
     // itself against 2n − r so that a typo in `row` cannot hide.
     let seed_internal = [3, 2, 3, 2, 2, 0];
-    let mut model = model_file("mass_on_car_extended", &[]);
+    let model = model_file("mass_on_car_extended", &[]);
     let mut c = Checks::default();
     for ((case, alpha, d, row), internal) in table.into_iter().zip(seed_internal) {
         assert_eq!(row.internal, internal, "Table 4 {case}: the table itself");
         let what = format!("Table 4 {case} (alpha = {alpha}, d1 = d2 = {d})");
-        let a = analysis(&mut model, &[("alpha", alpha), ("d1", d), ("d2", d)]);
+        let a = analysis(&model, &[("alpha", alpha), ("d1", d), ("d2", d)]);
         row.check(&mut c, &what, &a);
     }
     c.finish("Table 4");
@@ -443,17 +429,18 @@ fn transfer_functions_symbolic() {
     );
     // Eq. 4.68 as printed, with a_2 in front of s^3, is not the transfer function.
     {
-        let (mut m, tf) = transfer_function(&chain, &HashMap::new()).expect("G(s)");
-        let (num, den) = tf.polynomials(&mut m.cas);
-        let nr = m.cas.parse("k2 + d2*s").unwrap();
+        let mut tf = transfer_function(&chain, &[]).expect("G(s)");
+        let (num, den) = tf.polynomials();
+        let nr = tf.parse("k2 + d2*s").unwrap();
         let printed = format!("{a4}*s^4 + {a2}*s^3 + {a2}*s^2 + {a1}*s + {a0}");
-        let dr = m.cas.parse(&printed).unwrap();
-        let lhs = m.cas.mul2(num, dr);
-        let rhs = m.cas.mul2(nr, den);
-        let diff = m.cas.sub(lhs, rhs);
-        let diff = m.cas.expand(diff).unwrap();
+        let dr = tf.parse(&printed).unwrap();
+        let cas = &mut tf.cas;
+        let lhs = cas.mul2(num, dr);
+        let rhs = cas.mul2(nr, den);
+        let diff = cas.sub(lhs, rhs);
+        let diff = cas.expand(diff).unwrap();
         assert!(
-            !m.cas.is_zero(diff),
+            !cas.is_zero(diff),
             "Eq. 4.68 as printed (a_2 s^3) unexpectedly matches G(s)"
         );
     }
@@ -483,11 +470,11 @@ fn transfer_functions_symbolic() {
 #[test]
 fn zero_dynamics_eigenvalues() {
     let (m3, k1, k2, d1) = (2.0, 5.0, 5.0, 1.0);
-    let mut model = model_file("mass_on_car_extended", &[]);
+    let model = model_file("mass_on_car_extended", &[]);
     let mut c = Checks::default();
 
     // Eq. 4.33: alpha = 90°, d1 = d2 = 1.
-    let a = analysis(&mut model, &[("alpha", "pi/2"), ("d1", "1"), ("d2", "1")]);
+    let a = analysis(&model, &[("alpha", "pi/2"), ("d1", "1"), ("d2", "1")]);
     let [p, q] = quadratic_roots(m3, 1.0, k2);
     let expected = [[-k1 / d1, 0.0], p, q];
     check_eigenvalues(
@@ -510,7 +497,7 @@ fn zero_dynamics_eigenvalues() {
         ("10", 10.0, 1e-8),
     ];
     for (text, d2, tol) in sweep {
-        let a = analysis(&mut model, &[("alpha", "pi/4"), ("d1", "1"), ("d2", text)]);
+        let a = analysis(&model, &[("alpha", "pi/4"), ("d1", "1"), ("d2", text)]);
         let [p, q] = quadratic_roots(m3 * sin2, d2, k2);
         let expected = [[-k1 / d1, 0.0], p, q];
         let what = format!("Eq. 4.38 (alpha = 45°, d1 = 1, d2 = {text})");
@@ -529,7 +516,7 @@ fn zero_dynamics_eigenvalues() {
 
     // Eq. 4.48: alpha = 0°, eigenvalues −k1/d1 and −k2/d2 (the diagonal of A_3).
     for (d2_text, d2, tol) in [("1", 1.0, 1e-6), ("2", 2.0, 1e-8)] {
-        let a = analysis(&mut model, &[("alpha", "0"), ("d1", "1"), ("d2", d2_text)]);
+        let a = analysis(&model, &[("alpha", "0"), ("d1", "1"), ("d2", d2_text)]);
         let expected = [[-k1 / d1, 0.0], [-k2 / d2, 0.0]];
         let what = format!("Eq. 4.48 (alpha = 0°, d1 = 1, d2 = {d2_text})");
         check_eigenvalues(&mut c, &what, &a.zero_dynamics_eigenvalues, &expected, tol);
@@ -606,7 +593,7 @@ fn chain_relative_degree_2f_minus_nd() {
         let names: Vec<String> = (1..=f).map(|i| format!("d{i}")).collect();
         let defaults: Vec<String> = vec!["0.0".to_owned(); f];
         let src = chain_with_dampers(f, &defaults);
-        let mut model = compile(&src, &format!("DampedChain f={f}"), &[]);
+        let model = compile(&src, &format!("DampedChain f={f}"), &[]);
         for pattern in patterns {
             let texts: Vec<String> = pattern.iter().map(|d| d.to_string()).collect();
             let pairs: Vec<(&str, &str)> = names
@@ -629,7 +616,7 @@ fn chain_relative_degree_2f_minus_nd() {
                 index: r + 1,
                 internal: n_d,
             };
-            let a = analysis(&mut model, &pairs);
+            let a = analysis(&model, &pairs);
             row.check(
                 &mut c,
                 &format!("Sect. 4.3 chain f = {f}, dampers d1..d{f} = {pattern:?} (n_d = {n_d})"),
@@ -642,8 +629,8 @@ fn chain_relative_degree_2f_minus_nd() {
     {
         let damping: Vec<String> = (1..=4).map(|i| format!("{i}.0")).collect();
         let src = chain_with_dampers(4, &damping);
-        let mut model = compile(&src, "DampedChain f=4", &[]);
-        let a = analysis(&mut model, &[]);
+        let model = compile(&src, "DampedChain f=4", &[]);
+        let a = analysis(&model, &[]);
         let expected: Vec<[f64; 2]> = (2..=4).map(|i| [-5.0 / i as f64, 0.0]).collect();
         check_eigenvalues(
             &mut c,
@@ -661,7 +648,7 @@ fn chain_relative_degree_2f_minus_nd() {
 
     // models/chain.servo through the const override.
     for f in 1..=6usize {
-        let mut model = model_file("chain", &[("f", f as i64)]);
+        let model = model_file("chain", &[("f", f as i64)]);
         let tang = |r, internal| Row {
             p_rank: usize::from(f == 1),
             realization: if f == 1 {
@@ -673,13 +660,13 @@ fn chain_relative_degree_2f_minus_nd() {
             index: r + 1,
             internal,
         };
-        let a = analysis(&mut model, &[]);
+        let a = analysis(&model, &[]);
         tang(2 * f, 0).check(
             &mut c,
             &format!("models/chain.servo f = {f}, d = 0 (r = 2f, index 2f + 1)"),
             &a,
         );
-        let a = analysis(&mut model, &[("d", "1")]);
+        let a = analysis(&model, &[("d", "1")]);
         tang(f + 1, f - 1).check(
             &mut c,
             &format!("models/chain.servo f = {f}, d = 1 (r = f + 1, internal f − 1)"),
@@ -708,16 +695,16 @@ fn actuator_models() {
         index: r + 1,
         internal: 0,
     };
-    let mut force = model_file("actuator_force", &[]);
-    let a = analysis(&mut force, &[]);
+    let force = model_file("actuator_force", &[]);
+    let a = analysis(&force, &[]);
     row(2).check(&mut c, "Eq. 4.79 force actuator", &a);
     for (file, r, eq) in [
         ("actuator_velocity0", 1, "Eq. 4.81"),
         ("actuator_velocity1", 2, "Eq. 4.83"),
         ("actuator_velocity2", 3, "Eq. 4.87 (lag on the velocity)"),
     ] {
-        let mut model = model_file(file, &[]);
-        let a = analysis(&mut model, &[]);
+        let model = model_file(file, &[]);
+        let a = analysis(&model, &[]);
         row(r).check_degrees(&mut c, &format!("{eq}, models/{file}.servo"), &a);
     }
     let literal = r#"
@@ -732,8 +719,8 @@ model Eq487Literal {
     outputs { z = x1 }
 }
 "#;
-    let mut model = compile(literal, "Eq487Literal", &[]);
-    let a = analysis(&mut model, &[]);
+    let model = compile(literal, "Eq487Literal", &[]);
+    let a = analysis(&model, &[]);
     row(2).check_degrees(&mut c, "Eq. 4.87 as printed (lag on x1)", &a);
     c.finish("Sect. 4.4 actuators");
 }
@@ -753,8 +740,8 @@ fn collocated_chain() {
     // f = 32 and 64: the companion-matrix roots of the degree-62 and degree-126 zero
     // polynomials were wrong here (f = 32 came out "not minimum phase").
     for f in [2usize, 4, 8, 32, 64] {
-        let mut model = model_file("chain_collocated", &[("f", f as i64)]);
-        let a = analysis(&mut model, &[]);
+        let model = model_file("chain_collocated", &[("f", f as i64)]);
+        let a = analysis(&model, &[]);
         let what = format!("collocated chain f = {f}");
         Row {
             p_rank: 1,

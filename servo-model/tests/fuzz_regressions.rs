@@ -110,7 +110,7 @@ fn chain_with_a_hundred_masses_is_refused() {
 fn dimension_limit_is_sixty_four() {
     let chain = include_str!("fuzz_regressions/chain_f100.servo");
     let models = compiles(chain, &[("f", 64)]);
-    assert_eq!(models[0].coordinates.len(), 64);
+    assert_eq!(models[0].coordinates().len(), 64);
     one_error(chain, &[("f", 65)], 1, 90, &["`x` makes 65 coordinates"]);
     let src = "model M { coordinates { x } inputs { F[65] } mass_matrix { [1] } forces { 0 } input_matrix { [1] } outputs { z = x } }";
     one_error(
@@ -337,7 +337,7 @@ fn analysis_time(src: &str, consts: &[(&str, i64)], limit: Duration) -> Option<D
     let (tx, rx) = std::sync::mpsc::channel();
     std::thread::spawn(move || {
         let start = Instant::now();
-        let _ = analyze(&models[0], &HashMap::new());
+        let _ = analyze(&models[0]);
         let _ = tx.send(start.elapsed());
     });
     rx.recv_timeout(limit).ok()
@@ -369,11 +369,11 @@ fn analysis_of_states_without_equilibrium_terminates() {
 /// regression fails instead of hanging.
 fn stops_at_the_budget(src: &str, consts: &[(&str, i64)], limit: u64) {
     let mut models = compiles(src, consts);
-    models[0].cas.set_work_limit(limit);
+    models[0] = models[0].with_work_limit(limit);
     let (tx, rx) = std::sync::mpsc::channel();
     let model = models.remove(0);
     std::thread::spawn(move || {
-        let _ = tx.send(analyze(&model, &HashMap::new()));
+        let _ = tx.send(analyze(&model));
     });
     match rx.recv_timeout(Duration::from_secs(120)) {
         Ok(Err(AnalysisError::Cas(CasError::TooLarge { work, limit: l, .. }))) => {

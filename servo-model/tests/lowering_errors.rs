@@ -621,7 +621,7 @@ fn const_override_naming_no_const() {
     // The right name is fine and takes effect.
     let consts = HashMap::from([("f".to_owned(), 3)]);
     let models = compile_source(CHAIN, &consts).expect("--const f=3 compiles");
-    assert_eq!(models[0].coordinates.len(), 3);
+    assert_eq!(models[0].coordinates().len(), 3);
 }
 
 #[test]

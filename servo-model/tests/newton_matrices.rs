@@ -62,8 +62,9 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use servo_cas::Symbol;
-use servo_model::formulation::describe;
-use servo_model::{Formulation, FormulationError, Kind, Model, compile_source, formulate};
+use servo_model::{
+    Formulation, FormulationError, FormulationKind, Model, compile_source, formulate,
+};
 
 // ---- helpers ------------------------------------------------------------------------------
 
@@ -86,14 +87,13 @@ fn chain_f2() -> Model {
     model_file("chain", &[("f", 2)])
 }
 
-fn formulation(model: &mut Model, kind: Kind) -> Formulation {
-    formulate(model, kind).unwrap_or_else(|e| panic!("{} / {kind:?}: {e}", model.name))
+fn formulation(model: &Model, kind: FormulationKind) -> Formulation {
+    formulate(model, kind).unwrap_or_else(|e| panic!("{} / {kind:?}: {e}", model.name()))
 }
 
 /// Snapshot `describe(model, kind)` under `name`, with `description` in the .snap header.
-fn snapshot(model: &mut Model, kind: Kind, name: &str, description: &str) {
-    let f = formulation(model, kind);
-    let text = describe(model, &f);
+fn snapshot(model: &Model, kind: FormulationKind, name: &str, description: &str) {
+    let text = formulation(model, kind).describe();
     let mut settings = insta::Settings::clone_current();
     settings.set_description(description);
     settings.set_omit_expression(true);
@@ -103,47 +103,49 @@ fn snapshot(model: &mut Model, kind: Kind, name: &str, description: &str) {
 /// Our J evaluated at `params` (the others at their defaults) and 1/Δt = 1/`dt`, with the
 /// unknowns' names (the column labels).
 fn numeric_newton(
-    model: &mut Model,
+    model: &Model,
     f: &Formulation,
     params: &[(&str, f64)],
     dt: f64,
 ) -> (Vec<String>, Vec<Vec<f64>>) {
+    let mut f = f.clone();
     // Not "h": the redundant mass-on-car has a parameter of that name.
-    let inv_dt = model.cas.symbol("newton_test_inv_dt");
+    let inv_dt_name = "newton_test_inv_dt";
+    let j = f.newton_matrix(inv_dt_name);
+    let inv_dt: Symbol = f.cas.symbol(inv_dt_name);
     let mut values: HashMap<Symbol, f64> = model
-        .parameters
+        .parameters()
         .iter()
         .map(|p| {
             let v = model
-                .cas
-                .eval_constant(p.default)
-                .unwrap_or_else(|| panic!("parameter `{}` has no constant default", p.name));
+                .cas()
+                .eval_constant(p.value)
+                .unwrap_or_else(|| panic!("parameter `{}` has no constant value", p.name));
             (p.symbol, v)
         })
         .collect();
     for (name, v) in params {
         let p = model
             .parameter(name)
-            .unwrap_or_else(|| panic!("{}: no parameter `{name}`", model.name));
+            .unwrap_or_else(|| panic!("{}: no parameter `{name}`", model.name()));
         values.insert(p.symbol, *v);
     }
     values.insert(inv_dt, 1.0 / dt);
-    let j = f.newton_matrix(&mut model.cas, inv_dt);
     let rows = (0..j.rows())
         .map(|r| {
             (0..j.cols())
                 .map(|c| {
-                    model.cas.eval(j.get(r, c), &values).unwrap_or_else(|e| {
+                    f.cas.eval(j.get(r, c), &values).unwrap_or_else(|e| {
                         panic!(
                             "J[{r}][{c}] = {} does not evaluate: {e}",
-                            model.cas.print(j.get(r, c))
+                            f.cas.print(j.get(r, c))
                         )
                     })
                 })
                 .collect()
         })
         .collect();
-    (model.names(&f.unknowns), rows)
+    (f.names(&f.unknowns), rows)
 }
 
 fn close(a: f64, b: f64) -> bool {
@@ -291,16 +293,16 @@ fn seed_4_78(m: f64, k: f64, h: f64) -> Vec<Vec<f64>> {
 /// The chain's J in `kind` at m, k, d = 0, Δt held against `seed` (variables `seed_vars`):
 /// returns the (P, D) found.
 fn chain_against_seed(
-    kind: Kind,
+    kind: FormulationKind,
     m: f64,
     k: f64,
     dt: f64,
     seed_vars: &[&str],
     seed: &[Vec<f64>],
 ) -> Vec<(usize, f64)> {
-    let mut model = chain_f2();
-    let f = formulation(&mut model, kind);
-    let (vars, ours) = numeric_newton(&mut model, &f, &[("m", m), ("k", k), ("d", 0.0)], dt);
+    let model = chain_f2();
+    let f = formulation(&model, kind);
+    let (vars, ours) = numeric_newton(&model, &f, &[("m", m), ("k", k), ("d", 0.0)], dt);
     match_rows(&vars, &ours, seed_vars, seed)
         .unwrap_or_else(|e| panic!("chain f = 2 / {kind:?} at m = {m}, k = {k}, dt = {dt}: {e}"))
 }
@@ -324,8 +326,8 @@ fn assert_matching(what: &str, found: &[(usize, f64)], expected: &[(usize, f64)]
 #[test]
 fn snapshot_chain_f2_original() {
     snapshot(
-        &mut chain_f2(),
-        Kind::Original,
+        &chain_f2(),
+        FormulationKind::Original,
         "chain_f2_original",
         "Chain f = 2, original (Eqs. 4.54, 4.55, 4.62). Compare J with seed Eq. 4.76 at d = 0: \
          rows 3, 4 are M-scaled here (m × the seed's M⁻¹-scaled rows); row 5 is z − z_d (the \
@@ -336,8 +338,8 @@ fn snapshot_chain_f2_original() {
 #[test]
 fn snapshot_chain_f2_projected() {
     snapshot(
-        &mut chain_f2(),
-        Kind::Projected,
+        &chain_f2(),
+        FormulationKind::Projected,
         "chain_f2_projected",
         "Chain f = 2, projected (Eqs. 3.16–3.19, G = [0, 1]ᵀ). Compare J with seed Eq. 4.77 at \
          d = 0: the seed's rows 1, 2, 3, 5 are −1 × ours, row 4 is equal.",
@@ -347,8 +349,8 @@ fn snapshot_chain_f2_projected() {
 #[test]
 fn snapshot_chain_f2_substituted() {
     snapshot(
-        &mut chain_f2(),
-        Kind::Substituted,
+        &chain_f2(),
+        FormulationKind::Substituted,
         "chain_f2_substituted",
         "Chain f = 2, substituted (Eq. 4.75 with z̈_d, ẍ2 in the mass term; x[1] replaced by \
          z_d). Compare J with seed Eq. 4.78 at d = 0: the seed's row 1 is −1 × ours, rows 2, 3 \
@@ -359,8 +361,8 @@ fn snapshot_chain_f2_substituted() {
 #[test]
 fn snapshot_mass_on_car_original() {
     snapshot(
-        &mut model_file("mass_on_car", &[]),
-        Kind::Original,
+        &model_file("mass_on_car", &[]),
+        FormulationKind::Original,
         "mass_on_car_original",
         "Mass-on-car, minimal coordinates, original (Eqs. 4.2, 4.3, 4.5), parameters symbolic \
          (defaults alpha = 0, d = 0).",
@@ -370,8 +372,8 @@ fn snapshot_mass_on_car_original() {
 #[test]
 fn snapshot_mass_on_car_projected() {
     snapshot(
-        &mut model_file("mass_on_car", &[]),
-        Kind::Projected,
+        &model_file("mass_on_car", &[]),
+        FormulationKind::Projected,
         "mass_on_car_projected",
         "Mass-on-car, minimal coordinates, projected (Eqs. 3.16–3.19 applied to Eqs. 4.2–4.5; \
          H = [1, cos(alpha)], G = [−cos(alpha), 1]ᵀ). F enters the H M⁻¹ row with \
@@ -382,8 +384,8 @@ fn snapshot_mass_on_car_projected() {
 #[test]
 fn snapshot_mass_on_car_substituted() {
     snapshot(
-        &mut model_file("mass_on_car", &[]),
-        Kind::Substituted,
+        &model_file("mass_on_car", &[]),
+        FormulationKind::Substituted,
         "mass_on_car_substituted",
         "Mass-on-car, minimal coordinates, substituted: x1 = z_d − s1 cos(alpha) (the \
          coordinate change of Sect. 3.2.2), servo-constraint dropped.",
@@ -393,8 +395,8 @@ fn snapshot_mass_on_car_substituted() {
 #[test]
 fn snapshot_mass_on_car_redundant_original() {
     snapshot(
-        &mut model_file("mass_on_car_redundant", &[]),
-        Kind::Original,
+        &model_file("mass_on_car_redundant", &[]),
+        FormulationKind::Original,
         "mass_on_car_redundant_original",
         "Mass-on-car, redundant coordinates, original (Eqs. 4.9–4.11, 4.16; c_g = cos(alpha) × \
          Eq. 4.11). NB: the parameter h (height, Eq. 4.11) appears in F; the h in J is 1/dt.",
@@ -404,8 +406,8 @@ fn snapshot_mass_on_car_redundant_original() {
 #[test]
 fn snapshot_mass_on_car_redundant_substituted() {
     snapshot(
-        &mut model_file("mass_on_car_redundant", &[]),
-        Kind::Substituted,
+        &model_file("mass_on_car_redundant", &[]),
+        FormulationKind::Substituted,
         "mass_on_car_redundant_substituted",
         "Mass-on-car, redundant coordinates, substituted (Eqs. 4.18–4.19: x2 = z_d). NB: the \
          parameter h (height) appears in F; the h in J is 1/dt.",
@@ -414,8 +416,8 @@ fn snapshot_mass_on_car_redundant_substituted() {
 
 #[test]
 fn mass_on_car_redundant_has_no_projected_form() {
-    let mut model = model_file("mass_on_car_redundant", &[]);
-    let r = formulate(&mut model, Kind::Projected);
+    let model = model_file("mass_on_car_redundant", &[]);
+    let r = formulate(&model, FormulationKind::Projected);
     assert!(
         matches!(r, Err(FormulationError::NotApplicable(_))),
         "expected NotApplicable (Eqs. 3.16–3.19 are for minimal coordinates), got {r:?}"
@@ -432,7 +434,7 @@ const POINTS: [(f64, f64, f64); 2] = [(1.0, 5.0, 0.01), (2.0, 3.0, 0.05)];
 fn chain_original_is_seed_eq_4_76() {
     for (m, k, dt) in POINTS {
         let found = chain_against_seed(
-            Kind::Original,
+            FormulationKind::Original,
             m,
             k,
             dt,
@@ -449,7 +451,7 @@ fn chain_original_is_seed_eq_4_76() {
 fn chain_projected_is_seed_eq_4_77() {
     for (m, k, dt) in POINTS {
         let found = chain_against_seed(
-            Kind::Projected,
+            FormulationKind::Projected,
             m,
             k,
             dt,
@@ -466,7 +468,7 @@ fn chain_projected_is_seed_eq_4_77() {
 fn chain_substituted_is_seed_eq_4_78() {
     for (m, k, dt) in POINTS {
         let found = chain_against_seed(
-            Kind::Substituted,
+            FormulationKind::Substituted,
             m,
             k,
             dt,
@@ -486,17 +488,21 @@ fn chain_substituted_is_seed_eq_4_78() {
 fn comparison_rejects_perturbed_seed_matrices() {
     let (m, k, dt) = POINTS[0];
     let h = 1.0 / dt;
-    type Case<'a> = (Kind, &'a [&'a str], Vec<Vec<f64>>);
+    type Case<'a> = (FormulationKind, &'a [&'a str], Vec<Vec<f64>>);
     let cases: [Case; 3] = [
-        (Kind::Original, &SEED_VARS_5, seed_4_76(m, k, h)),
-        (Kind::Projected, &SEED_VARS_5, seed_4_77(m, k, h)),
-        (Kind::Substituted, &SEED_VARS_3, seed_4_78(m, k, h)),
+        (FormulationKind::Original, &SEED_VARS_5, seed_4_76(m, k, h)),
+        (FormulationKind::Projected, &SEED_VARS_5, seed_4_77(m, k, h)),
+        (
+            FormulationKind::Substituted,
+            &SEED_VARS_3,
+            seed_4_78(m, k, h),
+        ),
     ];
     let mut wrong = Vec::new();
     for (kind, vars, seed) in cases {
-        let mut model = chain_f2();
-        let f = formulation(&mut model, kind);
-        let (names, ours) = numeric_newton(&mut model, &f, &[("m", m), ("k", k), ("d", 0.0)], dt);
+        let model = chain_f2();
+        let f = formulation(&model, kind);
+        let (names, ours) = numeric_newton(&model, &f, &[("m", m), ("k", k), ("d", 0.0)], dt);
         assert!(
             match_rows(&names, &ours, vars, &seed).is_ok(),
             "{kind:?}: unperturbed"
@@ -551,10 +557,10 @@ fn mass_on_car_original_by_hand() {
         (1.5, 0.7, 5.0, 0.3, 0.4, 0.01),
     ];
     for (m1, m2, k, d, alpha, dt) in points {
-        let mut model = model_file("mass_on_car", &[]);
-        let f = formulation(&mut model, Kind::Original);
+        let model = model_file("mass_on_car", &[]);
+        let f = formulation(&model, FormulationKind::Original);
         let params = [("m1", m1), ("m2", m2), ("k", k), ("d", d), ("alpha", alpha)];
-        let (names, ours) = numeric_newton(&mut model, &f, &params, dt);
+        let (names, ours) = numeric_newton(&model, &f, &params, dt);
         assert_eq!(names, ["x1", "s1", "der(x1)", "der(s1)", "F"]);
         let hand = hand_mass_on_car(m1, m2, k, d, alpha, 1.0 / dt);
         let same = ours

@@ -1,6 +1,6 @@
 //! The DSL parser on DESIGN.md's examples, and its errors: message and line:column.
 
-use servo_model::ast::{BinOp, ExprKind, SectionKind};
+use servo_model::front::ast::{BinOp, ExprKind, SectionKind};
 use servo_model::parse_source;
 
 const MASS_ON_CAR: &str = r#"

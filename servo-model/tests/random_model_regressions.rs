@@ -5,7 +5,7 @@ use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
 use servo_cas::CasError;
-use servo_model::{AnalysisError, FormulationError, Kind, Model};
+use servo_model::{AnalysisError, FormulationError, FormulationKind, Model};
 
 /// Found by `random_models --models 100 --seed 1` (its first cart pendulum): a cart with
 /// three pendulum links and two inputs. Before the CAS work budget, `analyze` ran for
@@ -24,21 +24,18 @@ fn too_large(e: &CasError) -> bool {
 /// The single model of `src`, with a hundredth of the default work budget: the debug build
 /// is tens of times slower than release, and the swelling stages stop as they would there.
 fn at_a_hundredth_of_the_budget(src: &str) -> Model {
-    let mut model = servo_model::compile_source(src, &HashMap::new())
+    servo_model::compile_source(src, &HashMap::new())
         .unwrap()
-        .remove(0);
-    model
-        .cas
-        .set_work_limit(servo_cas::DEFAULT_WORK_LIMIT / 100);
-    model
+        .remove(0)
+        .with_work_limit(servo_cas::DEFAULT_WORK_LIMIT / 100)
 }
 
 #[test]
 fn three_link_pendulum_stops_at_the_work_budget_instead_of_hanging() {
     // The default budget gives the same outcome in release within a few seconds per stage.
-    let mut model = at_a_hundredth_of_the_budget(THREE_LINK_PENDULUM);
+    let model = at_a_hundredth_of_the_budget(THREE_LINK_PENDULUM);
     let start = Instant::now();
-    match servo_model::analyze(&model, &HashMap::new()) {
+    match servo_model::analyze(&model) {
         Err(AnalysisError::Cas(e)) => {
             assert!(too_large(&e), "{e}");
             let msg = e.to_string();
@@ -46,11 +43,12 @@ fn three_link_pendulum_stops_at_the_work_budget_instead_of_hanging() {
         }
         other => panic!("expected TooLarge, got {other:?}"),
     }
-    for kind in Kind::ALL {
-        match servo_model::formulate(&mut model, kind) {
+    for kind in FormulationKind::ALL {
+        match servo_model::formulate(&model, kind) {
             Ok(f) => {
                 // What was built is usable: a tape.
-                servo_model::tape::build(&mut model, &f, &HashMap::new())
+                servo_model::Compiled::new(f.clone())
+                    .map(|c| servo_model::backend::tape::build(&c))
                     .unwrap_or_else(|e| panic!("{}: {e}", kind.as_str()));
             }
             Err(FormulationError::Analysis(AnalysisError::Cas(e))) => {
@@ -79,14 +77,14 @@ fn the_work_budget_is_per_derivation_and_restartable() {
         .unwrap()
         .remove(0);
     for _ in 0..3 {
-        for kind in Kind::ALL {
-            let _ = servo_model::formulate(&mut model, kind);
+        for kind in FormulationKind::ALL {
+            let _ = servo_model::formulate(&model, kind);
         }
-        servo_model::analyze(&model, &HashMap::new()).expect("the crane fits the budget");
+        servo_model::analyze(&model).expect("the crane fits the budget");
     }
     // A budget too small for it is a clean error, not a wrong answer.
-    model.cas.set_work_limit(100);
-    match servo_model::analyze(&model, &HashMap::new()) {
+    model = model.with_work_limit(100);
+    match servo_model::analyze(&model) {
         Err(AnalysisError::Cas(e)) => assert!(too_large(&e), "{e}"),
         other => panic!("expected TooLarge, got {other:?}"),
     }
@@ -108,13 +106,14 @@ const CHAIN_WITH_SINE_OUTPUT: &str =
 
 /// Every stage ends in Ok or a clean error within `bound`, at a hundredth of the budget.
 fn finishes_cleanly(src: &str, bound: Duration) {
-    let mut model = at_a_hundredth_of_the_budget(src);
+    let model = at_a_hundredth_of_the_budget(src);
     let start = Instant::now();
-    let _ = servo_model::analyze(&model, &HashMap::new());
-    let _ = servo_model::relative_degree(&model, &HashMap::new());
-    for kind in Kind::ALL {
-        if let Ok(f) = servo_model::formulate(&mut model, kind) {
-            let _ = servo_model::tape::build(&mut model, &f, &HashMap::new());
+    let _ = servo_model::analyze(&model);
+    let _ = servo_model::relative_degree(&model);
+    for kind in FormulationKind::ALL {
+        if let Ok(f) = servo_model::formulate(&model, kind) {
+            let _ = servo_model::Compiled::new(f.clone())
+                .map(|c| servo_model::backend::tape::build(&c));
         }
     }
     assert!(start.elapsed() < bound, "{:?}", start.elapsed());
@@ -128,7 +127,7 @@ fn three_inclines_finish() {
 #[test]
 fn chain_with_a_sine_output_stops_at_the_budget_in_the_relative_degree() {
     let model = at_a_hundredth_of_the_budget(CHAIN_WITH_SINE_OUTPUT);
-    match servo_model::relative_degree(&model, &HashMap::new()) {
+    match servo_model::relative_degree(&model) {
         Err(AnalysisError::Cas(e)) => assert!(too_large(&e), "{e}"),
         other => panic!("expected TooLarge, got {other:?}"),
     }
@@ -147,7 +146,7 @@ fn actuated_chain_zero_dynamics_eigenvalues_terminate() {
         .unwrap()
         .remove(0);
     let start = Instant::now();
-    let a = servo_model::analyze(&model, &HashMap::new()).expect("the analysis");
+    let a = servo_model::analyze(&model).expect("the analysis");
     assert!(
         start.elapsed() < Duration::from_secs(30),
         "{:?}",

@@ -1,15 +1,27 @@
 //! The analysis a generated model carries as a constant (computed at compile time at the
 //! default parameter values; `servo analyze` redoes it at others).
 
-/// How the inputs reach the outputs (seed Sect. 3, Fig. 2).
+/// How the inputs reach the outputs (seed Sect. 3, Fig. 2): the one type for this concept,
+/// used by the compiler's analysis and the generated analysis constant.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Realization {
-    /// rank P = m.
+    /// rank P = m: index 3 for second-order outputs.
     Orthogonal,
     /// 0 < rank P < m.
     Mixed,
     /// P = 0.
     Tangential,
+}
+
+impl Realization {
+    /// The JSON spelling: `orthogonal`, `mixed`, `tangential`.
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            Realization::Orthogonal => "orthogonal",
+            Realization::Mixed => "mixed",
+            Realization::Tangential => "tangential",
+        }
+    }
 }
 
 /// The analysis of a model at its default parameters.

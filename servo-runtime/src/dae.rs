@@ -8,8 +8,9 @@
 
 pub use crate::linalg::SparsePlan;
 
-/// What a formulation is, for diagnostics and reports.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Which form of the inverse model (or the forward model) a DAE is: the one type for this
+/// concept, used by the compiler, the generated code, the tape and the CLI.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum FormulationKind {
     /// Seed Eqs. 3.1–3.4: equations of motion plus servo-constraints (multipliers included).
     Original,
@@ -25,6 +26,23 @@ pub enum FormulationKind {
 }
 
 impl FormulationKind {
+    /// Every form, in a fixed order.
+    pub const ALL: [FormulationKind; 5] = [
+        FormulationKind::Original,
+        FormulationKind::Projected,
+        FormulationKind::Substituted,
+        FormulationKind::Extended,
+        FormulationKind::Forward,
+    ];
+
+    /// The form named `name` (`original`, `projected`, `substituted`, `extended`,
+    /// `forward`).
+    pub fn from_name(name: &str) -> Option<FormulationKind> {
+        FormulationKind::ALL
+            .into_iter()
+            .find(|k| k.as_str() == name)
+    }
+
     /// The name used by the CLI (`--formulation original`).
     pub const fn as_str(self) -> &'static str {
         match self {

@@ -26,6 +26,8 @@ pub use dae::{Dae, FormulationKind, Sparsity};
 pub use integrator::{
     Buffers, Integrator, Method, NewtonOptions, SolveError, StepStats, consistent_initial_values,
 };
+#[cfg(feature = "std")]
+pub use linalg::OwnedPlan;
 pub use linalg::SparsePlan;
 #[cfg(feature = "std")]
 pub use run::{Schedule, integrate};

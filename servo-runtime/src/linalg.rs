@@ -4,6 +4,9 @@
 // Index loops read like the linear algebra they implement.
 #![allow(clippy::needless_range_loop)]
 
+#[cfg(feature = "std")]
+extern crate alloc;
+
 /// Why a factorization failed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Singular {
@@ -141,6 +144,43 @@ impl SparsePlan<'_> {
     /// Stored entries (the values array's length).
     pub fn nnz(&self) -> usize {
         self.cols.len()
+    }
+}
+
+/// The storage of a [`SparsePlan`]: what the compiler's planner produces, what the tape
+/// holds and what generated code writes out as constants.
+#[cfg(feature = "std")]
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct OwnedPlan {
+    /// See [`SparsePlan::row_perm`].
+    pub row_perm: alloc::vec::Vec<u16>,
+    /// See [`SparsePlan::col_perm`].
+    pub col_perm: alloc::vec::Vec<u16>,
+    /// See [`SparsePlan::row_ptr`].
+    pub row_ptr: alloc::vec::Vec<u32>,
+    /// See [`SparsePlan::cols`].
+    pub cols: alloc::vec::Vec<u16>,
+    /// See [`SparsePlan::diag`].
+    pub diag: alloc::vec::Vec<u32>,
+    /// See [`SparsePlan::dw_pos`].
+    pub dw_pos: alloc::vec::Vec<u32>,
+    /// See [`SparsePlan::dwdot_pos`].
+    pub dwdot_pos: alloc::vec::Vec<u32>,
+}
+
+#[cfg(feature = "std")]
+impl OwnedPlan {
+    /// The plan as the factorization reads it.
+    pub fn as_plan(&self) -> SparsePlan<'_> {
+        SparsePlan {
+            row_perm: &self.row_perm,
+            col_perm: &self.col_perm,
+            row_ptr: &self.row_ptr,
+            cols: &self.cols,
+            diag: &self.diag,
+            dw_pos: &self.dw_pos,
+            dwdot_pos: &self.dwdot_pos,
+        }
     }
 }
 

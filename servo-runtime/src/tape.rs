@@ -11,7 +11,7 @@ use std::string::String;
 use std::vec::Vec;
 
 use crate::dae::{Dae, FormulationKind, Sparsity};
-use crate::linalg::SparsePlan;
+use crate::linalg::{OwnedPlan, SparsePlan};
 use crate::math;
 
 /// A slot index.
@@ -124,28 +124,9 @@ pub struct TapeDae {
     pub dwdot_pattern: Vec<(u16, u16)>,
     /// Whether the Jacobians are constant.
     pub constant_jacobian: bool,
-    /// A sparse LU plan (see `servo_runtime::linalg::SparsePlan`), owned.
+    /// A sparse LU plan, owned.
     pub plan: Option<OwnedPlan>,
     scratch: Vec<f64>,
-}
-
-/// The storage of a [`SparsePlan`].
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct OwnedPlan {
-    /// See [`SparsePlan::row_perm`].
-    pub row_perm: Vec<u16>,
-    /// See [`SparsePlan::col_perm`].
-    pub col_perm: Vec<u16>,
-    /// See [`SparsePlan::row_ptr`].
-    pub row_ptr: Vec<u32>,
-    /// See [`SparsePlan::cols`].
-    pub cols: Vec<u16>,
-    /// See [`SparsePlan::diag`].
-    pub diag: Vec<u32>,
-    /// See [`SparsePlan::dw_pos`].
-    pub dw_pos: Vec<u32>,
-    /// See [`SparsePlan::dwdot_pos`].
-    pub dwdot_pos: Vec<u32>,
 }
 
 impl TapeDae {
@@ -262,15 +243,7 @@ impl Dae for TapeDae {
         true
     }
     fn sparse_plan(&self) -> Option<SparsePlan<'_>> {
-        self.plan.as_ref().map(|p| SparsePlan {
-            row_perm: &p.row_perm,
-            col_perm: &p.col_perm,
-            row_ptr: &p.row_ptr,
-            cols: &p.cols,
-            diag: &p.diag,
-            dw_pos: &p.dw_pos,
-            dwdot_pos: &p.dwdot_pos,
-        })
+        self.plan.as_ref().map(OwnedPlan::as_plan)
     }
     fn jacobians(
         &mut self,

@@ -99,9 +99,9 @@ const OTHER_KEYWORDS: &[&str] = &[
     "der", "sum", "in", "pi", "t", "sin", "cos", "tan", "exp", "ln", "sqrt", "abs",
 ];
 
-/// Keyword `i` of `model`, `servo_model::parser::SECTION_KEYWORDS`, `OTHER_KEYWORDS`.
+/// Keyword `i` of `model`, `servo_model::front::parser::SECTION_KEYWORDS`, `OTHER_KEYWORDS`.
 fn keyword(i: usize) -> &'static str {
-    let sections = servo_model::parser::SECTION_KEYWORDS;
+    let sections = servo_model::front::parser::SECTION_KEYWORDS;
     match i {
         0 => "model",
         i if i <= sections.len() => sections[i - 1],
@@ -110,7 +110,7 @@ fn keyword(i: usize) -> &'static str {
 }
 
 fn keyword_count() -> usize {
-    1 + servo_model::parser::SECTION_KEYWORDS.len() + OTHER_KEYWORDS.len()
+    1 + servo_model::front::parser::SECTION_KEYWORDS.len() + OTHER_KEYWORDS.len()
 }
 
 const IDENTS: &[&str] = &[
@@ -574,7 +574,7 @@ pub fn run_one(input: &Input) -> Run {
             Ok(models) => {
                 let mut outcome = Outcome::Analysed;
                 for m in &models {
-                    if servo_model::analyze(m, &HashMap::new()).is_err() {
+                    if servo_model::analyze(m).is_err() {
                         outcome = Outcome::AnalysisError;
                     }
                 }

@@ -17,7 +17,7 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use servo_model::Kind;
+use servo_model::FormulationKind;
 use servo_runtime::{
     Buffers, Dae, Integrator, Method, NewtonOptions, Smoothstep, consistent_initial_values,
     reference_signals,
@@ -709,15 +709,15 @@ fn pipeline(src: &str, rng: &mut Rng, out: &mut Outcome) {
     for mut model in models {
         let limit = WORK_LIMIT.load(std::sync::atomic::Ordering::Relaxed);
         if limit > 0 {
-            model.cas.set_work_limit(limit);
+            model = model.with_work_limit(limit);
         }
-        match servo_model::analyze(&model, &HashMap::new()) {
+        match servo_model::analyze(&model) {
             Ok(_) => out.count("analyze:ok"),
             Err(e) => out.count(format!("analyze:err:{}", variant(&format!("{e:?}")))),
         }
         let mut built = Vec::new();
-        for kind in Kind::ALL {
-            match servo_model::formulate(&mut model, kind) {
+        for kind in FormulationKind::ALL {
+            match servo_model::formulate(&model, kind) {
                 Ok(f) => {
                     out.count(format!("formulate:{}:ok", kind.as_str()));
                     built.push(f);
@@ -730,9 +730,9 @@ fn pipeline(src: &str, rng: &mut Rng, out: &mut Outcome) {
             }
         }
         if CHECK_AVAILABLE.load(std::sync::atomic::Ordering::Relaxed) {
-            let (ok, _not) = servo_model::available(&mut model);
-            let a: Vec<Kind> = ok.iter().map(|f| f.kind).collect();
-            let b: Vec<Kind> = built.iter().map(|f| f.kind).collect();
+            let (ok, _not) = servo_model::available(&model);
+            let a: Vec<FormulationKind> = ok.iter().map(|f| f.kind).collect();
+            let b: Vec<FormulationKind> = built.iter().map(|f| f.kind).collect();
             if a != b {
                 out.failures
                     .push(format!("available() gives {a:?}, formulate() gives {b:?}"));
@@ -740,7 +740,9 @@ fn pipeline(src: &str, rng: &mut Rng, out: &mut Outcome) {
         }
         for f in &built {
             let kind = f.kind.as_str();
-            let mut dae = match servo_model::tape::build(&mut model, f, &HashMap::new()) {
+            let mut dae = match servo_model::Compiled::new(f.clone())
+                .map(|c| servo_model::backend::tape::build(&c))
+            {
                 Ok(d) => {
                     out.count(format!("tape:{kind}:ok"));
                     d

@@ -1,86 +1,32 @@
-//! The run-time tape of a formulation: the same servo-cas [`Program`]s the generated Rust
-//! renders, lowered to `servo_runtime::tape` instructions. The CLI solves `.servo` files with
-//! it; the differential tests hold it against the generated code and the CAS.
+//! The run-time tape of a compiled formulation: the same servo-cas [`Program`]s the
+//! generated Rust renders, lowered to `servo_runtime::tape` instructions. The CLI solves
+//! `.servo` files with it; the differential tests hold it against the generated code and
+//! the CAS.
 
-use std::collections::HashMap;
-
-use servo_cas::{ExprId, Func, Op, Operand, Program, Symbol};
-use servo_runtime::FormulationKind;
+use servo_cas::{Func, Op, Operand, Program};
 use servo_runtime::tape::{Instr, Slot, Tape, TapeDae};
 
-use crate::compiled::Compiled;
-use crate::emit::EmitError;
-use crate::formulation::{Formulation, Kind};
-use crate::model::Model;
+use super::compiled::Compiled;
 
-/// The tape of `f` with the parameters at `values` (symbol → constant; the defaults for
-/// the others).
-pub fn build(
-    model: &mut Model,
-    f: &Formulation,
-    overrides: &HashMap<Symbol, ExprId>,
-) -> Result<TapeDae, EmitError> {
-    let values = model.parameter_values(overrides);
-    let mut params = Vec::new();
-    for p in &model.parameters {
-        let v = model
-            .cas
-            .eval_constant(values[&p.symbol])
-            // `eval_constant` may give NaN or ±inf (1/0): refused like an unbound value.
-            .filter(|v| v.is_finite())
-            .ok_or_else(|| EmitError(format!("parameter `{}` has no finite value", p.name)))?;
-        params.push(v);
-    }
-    model.cas.reset_work();
-    let compiled = Compiled::new(model, f)?;
-    model
-        .cas
-        .check_budget()
-        .map_err(|e| EmitError(format!("{} / {}: {e}", model.name, f.kind.as_str())))?;
-    // The tape's parameter slots hold the parameters and then the invariants, which are
-    // the next inputs of the bodies (see `Compiled::inputs`).
-    let invariants = compiled.invariants.eval(&params);
-    params.extend(invariants);
-    let kind = match f.kind {
-        Kind::Original => FormulationKind::Original,
-        Kind::Projected => FormulationKind::Projected,
-        Kind::Substituted => FormulationKind::Substituted,
-        Kind::Extended => FormulationKind::Extended,
-        Kind::Forward => FormulationKind::Forward,
-    };
-    let Compiled {
-        residual,
-        jacobian,
-        dw_pattern,
-        dwdot_pattern,
-        ..
-    } = compiled;
-    let plan = crate::sparse::plan_for(f.dimension(), &dw_pattern, &dwdot_pattern).map(|p| {
-        servo_runtime::tape::OwnedPlan {
-            row_perm: p.row_perm,
-            col_perm: p.col_perm,
-            row_ptr: p.row_ptr,
-            cols: p.cols,
-            diag: p.diag,
-            dw_pos: p.dw_pos,
-            dwdot_pos: p.dwdot_pos,
-        }
-    });
+/// The tape of `compiled`, at the parameter values it was compiled with.
+pub fn build(compiled: &Compiled) -> TapeDae {
     let mut dae = TapeDae::new(
-        kind,
-        model.names(&f.unknowns),
-        f.differential.clone(),
-        f.reference_orders.clone(),
-        f.known.len(),
-        params,
-        lower(&residual),
-        lower(&jacobian),
-        dw_pattern,
-        dwdot_pattern,
-        f.constant_jacobian,
+        compiled.kind,
+        compiled.unknowns.clone(),
+        compiled.differential.clone(),
+        compiled.reference_orders.clone(),
+        compiled.known.len(),
+        // The tape's parameter slots hold the parameters and then the invariants, which are
+        // the next inputs of the bodies.
+        compiled.parameter_slots(),
+        lower(&compiled.residual),
+        lower(&compiled.jacobian),
+        compiled.dw_pattern.clone(),
+        compiled.dwdot_pattern.clone(),
+        compiled.constant_jacobian,
     );
-    dae.plan = plan;
-    Ok(dae)
+    dae.plan = compiled.plan.clone();
+    dae
 }
 
 /// n-ary sums and products become chains of binary instructions.

@@ -8,6 +8,8 @@ use quote::{quote, quote_spanned};
 
 use crate::diagnostic::Diagnostics;
 
+pub mod stub;
+
 /// Expand `servo_model! { model … }` or `servo_model!(file = "path.servo")` (the path
 /// relative to the invoking crate's `CARGO_MANIFEST_DIR`). The file form takes optional
 /// `const NAME = INTEGER` overrides of the file's sizes and `name = TypeName` to rename the
@@ -154,7 +156,7 @@ fn expand_file(args: &FileArgs) -> TokenStream {
             let mut out = error_at(span, &format!("cannot read {}: {e}", full.display()));
             if let Some(name) = &args.name {
                 let name = quote::format_ident!("{}", name);
-                out.extend(crate::stub::for_tokens(&quote! { model #name }));
+                out.extend(stub::for_tokens(&quote! { model #name }));
             }
             return out;
         }
@@ -166,7 +168,7 @@ fn expand_file(args: &FileArgs) -> TokenStream {
                 if m.len() != 1 {
                     return error_at(span, "`name = ...` needs a file with exactly one model");
                 }
-                m[0].name = name.clone();
+                m[0] = m[0].renamed(name);
             }
             m
         }
@@ -199,12 +201,12 @@ fn expand_file(args: &FileArgs) -> TokenStream {
         const _: &str = include_str!(#shown);
     };
     for m in &models {
-        match crate::emit_model(m, &src) {
+        match crate::pipeline::emit(m, &src) {
             Ok(items) => out.extend(items),
             Err(e) => {
                 out.extend(error_at(span, &e.to_string()));
-                let params: Vec<&str> = m.parameters.iter().map(|p| p.name.as_str()).collect();
-                out.extend(crate::stub::named(&m.name, &params));
+                let params: Vec<&str> = m.parameters().iter().map(|p| p.name.as_str()).collect();
+                out.extend(stub::named(m.name(), &params));
             }
         }
     }
@@ -214,13 +216,13 @@ fn expand_file(args: &FileArgs) -> TokenStream {
 /// The stand-ins for the models of a file that did not compile, renamed to `name` if given.
 fn file_stubs(src: &str, name: Option<&str>) -> TokenStream {
     match crate::parse_source(src) {
-        Ok(asts) => asts.iter().map(|a| crate::stub::for_ast(a, name)).collect(),
+        Ok(asts) => asts.iter().map(|a| stub::for_ast(a, name)).collect(),
         Err(_) => match (name, src.parse::<TokenStream>()) {
             (Some(n), _) => {
                 let n = quote::format_ident!("{}", n);
-                crate::stub::for_tokens(&quote::quote! { model #n })
+                stub::for_tokens(&quote::quote! { model #n })
             }
-            (None, Ok(tokens)) => crate::stub::for_tokens(&tokens),
+            (None, Ok(tokens)) => stub::for_tokens(&tokens),
             (None, Err(_)) => TokenStream::new(),
         },
     }
@@ -234,23 +236,23 @@ fn expand_inline(input: TokenStream) -> TokenStream {
         Ok(a) => a,
         Err(d) => {
             let mut out = errors(&d);
-            out.extend(crate::stub::for_tokens(&input));
+            out.extend(stub::for_tokens(&input));
             return out;
         }
     };
     let mut out = TokenStream::new();
     for ast in &asts {
         match crate::lower(ast, &HashMap::new()) {
-            Ok(m) => match crate::emit_model(&m, &source) {
+            Ok(m) => match crate::pipeline::emit(&m, &source) {
                 Ok(items) => out.extend(items),
                 Err(e) => {
                     out.extend(error_at(ast.name.span(), &e.to_string()));
-                    out.extend(crate::stub::for_ast(ast, None));
+                    out.extend(stub::for_ast(ast, None));
                 }
             },
             Err(d) => {
                 out.extend(errors(&d));
-                out.extend(crate::stub::for_ast(ast, None));
+                out.extend(stub::for_ast(ast, None));
             }
         }
     }

@@ -19,7 +19,7 @@ use std::str::FromStr;
 
 use proc_macro2::{Delimiter, Ident, Literal, Span, TokenStream, TokenTree};
 
-use crate::ast::*;
+use super::ast::*;
 use crate::diagnostic::Diagnostics;
 
 /// Expressions nested deeper than this are rejected (the parser recurses).

@@ -1,7 +1,7 @@
 //! The index-1 inverse model by minimal extension (Kunkel & Mehrmann; for servo-constraints
 //! Altmann & Heiland).
 //!
-//! The index reduction ([`crate::analysis`]) differentiates the geometric and
+//! The index reduction (`crate::analysis::index`) differentiates the geometric and
 //! servo-constraints along the flow until the inputs and multipliers μ = (u, λ) appear with
 //! full rank. On the way it finds the hidden constraints H(t, y, v, w) = 0, the
 //! μ-free combinations, exact, with the reference derivatives z_d^(k) as known signals; the
@@ -29,50 +29,38 @@ use std::collections::HashMap;
 
 use servo_cas::{Cas, ExprId, Symbol};
 
-use crate::analysis::reduction;
-use crate::formulation::{
-    Formulation, FormulationError, Kind, assemble, dot, kinematic_rows, motion_rows, state_rows,
-};
+use super::FormulationError;
+use super::form::{Draft, dot, kinematic_rows, model_unknowns, state_rows, velocity_dots};
+use crate::analysis::index::reduction;
+use crate::mechanics::motion_rows;
 use crate::model::Model;
 
-/// The extended formulation of `model`: unknowns y, v, λ, w, u, then the dummies in the
-/// order of the differential unknowns they replace; equations kinematics, motion,
-/// first-order dynamics, the hidden constraints, the last equations.
+/// The extended formulation of `model`, which must be taken at its parameter values
+/// (`Model::at_parameter_values`): unknowns y, v, λ, w, u, then the dummies in the order of
+/// the differential unknowns they replace; equations kinematics, motion, first-order
+/// dynamics, the hidden constraints, the last equations.
 ///
-/// It is derived at the parameters' values (the defaults; use [`Model::at_values`] first
-/// for others), not for symbolic parameters: which derivatives are hidden constraints
-/// depends on the values (a damper in the chain drops its relative degree from 2f), and a
-/// form derived for generic parameters would be singular at the seed's d = 0.
-pub(crate) fn extended(model: &mut Model) -> Result<Formulation, FormulationError> {
-    let values = model.parameter_values(&HashMap::new());
-    let mut at = model.at_values(&values);
-    let form = extended_at_values(&mut at);
-    // The budget is counted in `at.cas` (the caller's check sees `model.cas` only).
-    at.cas.check_budget()?;
-    let form = form?;
-    // `at.cas` extends `model.cas` (same arena, more nodes): every id stays valid.
-    model.cas = at.cas;
-    Ok(form)
-}
-
-fn extended_at_values(model: &mut Model) -> Result<Formulation, FormulationError> {
-    if model.outputs.is_empty() {
+/// It is derived at the parameters' values, not for symbolic parameters: which derivatives
+/// are hidden constraints depends on the values (a damper in the chain drops its relative
+/// degree from 2f), and a form derived for generic parameters would be singular at the
+/// seed's d = 0.
+pub(super) fn extended(model: &Model, cas: &mut Cas) -> Result<Draft, FormulationError> {
+    if model.outputs().is_empty() {
         return Err(FormulationError::NotApplicable(
             "the model has no outputs (no servo-constraints)".into(),
         ));
     }
-    let lambdas = model.multiplier_symbols();
-    let red = reduction(model)?;
+    let red = reduction(model, cas)?;
     // Reference symbols of the reduction → the formulations' `z_d`, `z_d'`, … (k layout:
     // per output z_d^(0) … z_d^(d_i)).
     let mut renamed: HashMap<Symbol, ExprId> = HashMap::new();
     let mut known = Vec::new();
     let mut orders = Vec::new();
     for (i, refs) in red.reference.iter().enumerate() {
-        let name = model.outputs[i].name.clone();
+        let name = &model.outputs()[i].name;
         for (k, r) in refs.iter().enumerate() {
-            let s = model.cas.symbol(&format!("{name}_d{}", "'".repeat(k)));
-            renamed.insert(*r, model.cas.sym_expr(s));
+            let s = cas.symbol(&format!("{name}_d{}", "'".repeat(k)));
+            renamed.insert(*r, cas.sym_expr(s));
             known.push(s);
         }
         orders.push(refs.len().saturating_sub(1));
@@ -81,85 +69,71 @@ fn extended_at_values(model: &mut Model) -> Result<Formulation, FormulationError
         let e = cas.substitute(e, &renamed);
         cas.simplify(e)
     };
-    let hidden: Vec<ExprId> = red
-        .hidden
-        .iter()
-        .map(|e| rename(&mut model.cas, *e))
-        .collect();
-    let last: Vec<ExprId> = red
-        .last
-        .iter()
-        .map(|e| rename(&mut model.cas, *e))
-        .collect();
+    let hidden: Vec<ExprId> = red.hidden.iter().map(|e| rename(cas, *e)).collect();
+    let last: Vec<ExprId> = red.last.iter().map(|e| rename(cas, *e)).collect();
 
-    let mut differential: Vec<Symbol> = model.coordinates.clone();
-    differential.extend(&model.velocities);
-    differential.extend(&model.states);
-    let chosen = choose_dummies(&mut model.cas, &hidden, &differential)?;
+    let mut differential: Vec<Symbol> = model.coordinates().to_vec();
+    differential.extend(model.velocities());
+    differential.extend(model.states());
+    let chosen = choose_dummies(cas, &hidden, &differential)?;
 
     // ẋ_c → ddt(x_c) in the differential equations.
     let mut dummies = Vec::with_capacity(chosen.len());
     let mut replace: HashMap<Symbol, ExprId> = HashMap::new();
     for &c in &chosen {
         let x = differential[c];
-        let d = model
-            .cas
-            .symbol(&format!("ddt({})", model.cas.symbol_name(x)));
-        let xdot = dot(&mut model.cas, x);
-        replace.insert(xdot, model.cas.sym_expr(d));
+        let d = cas.symbol(&format!("ddt({})", cas.symbol_name(x)));
+        let xdot = dot(cas, x);
+        replace.insert(xdot, cas.sym_expr(d));
         dummies.push(d);
     }
-    let mut residual = kinematic_rows(model);
-    residual.extend(motion_rows(model, &lambdas));
-    residual.extend(state_rows(model));
+    let vdots = velocity_dots(model, cas);
+    let mut residual = kinematic_rows(model, cas);
+    residual.extend(motion_rows(model, cas, model.multipliers(), &vdots));
+    residual.extend(state_rows(model, cas));
     let mut residual: Vec<ExprId> = residual
         .iter()
-        .map(|e| model.cas.substitute(*e, &replace))
+        .map(|e| cas.substitute(*e, &replace))
         .collect();
-    let mut unknowns = model.coordinates.clone();
-    unknowns.extend(&model.velocities);
-    unknowns.extend(&lambdas);
-    unknowns.extend(&model.states);
-    unknowns.extend(&model.inputs);
+    let mut unknowns = model_unknowns(model, true);
     // The k-th derivative of a constraint carries factors like (k/m)^k (5^9 in the
     // 10-mass chain): each added row is scaled by a power of two to unit size, or the
     // Newton matrix's small pivots in the low-order rows would read as singular.
-    let env = sample_point(&model.cas, hidden.iter().chain(&last));
+    let env = sample_point(cas, hidden.iter().chain(&last));
     for e in hidden.iter().chain(&last) {
         let mut size = 0.0f64;
         for x in &unknowns {
-            let d = model.cas.diff(*e, *x);
-            size = size.max(model.cas.eval(d, &env).unwrap_or(0.0).abs());
+            let d = cas.diff(*e, *x);
+            size = size.max(cas.eval(d, &env).unwrap_or(0.0).abs());
         }
         let scaled = if size.is_finite() && size > 0.0 {
-            let scale = model.cas.number(
+            let scale = cas.number(
                 servo_cas::number::from_f64(2f64.powi(-size.log2().round() as i32))
                     .unwrap_or_else(|| servo_cas::number::int(1)),
             );
-            model.cas.mul2(scale, *e)
+            cas.mul2(scale, *e)
         } else {
             *e
         };
-        residual.push(model.cas.simplify(scaled));
+        residual.push(cas.simplify(scaled));
     }
     unknowns.extend(&dummies);
-    assemble(
-        model,
-        Kind::Extended,
+    Ok(Draft {
         unknowns,
         known,
-        orders,
+        reference_orders: orders,
         residual,
-        Vec::new(),
-    )
+        replaced: Vec::new(),
+        recovered: Vec::new(),
+    })
 }
 
-/// The generic point of this module's choices ([`crate::analysis::sample_point`]).
+/// The generic point of this module's choices (`crate::analysis::generic::sample_point`).
 fn sample_point<'a>(
     cas: &Cas,
     exprs: impl IntoIterator<Item = &'a ExprId>,
 ) -> HashMap<Symbol, f64> {
-    crate::analysis::sample_point(cas, exprs, 0x2545_f491_4f6c_dd1d)
+    crate::analysis::generic::sample_point(cas, exprs, 0x2545_f491_4f6c_dd1d)
 }
 
 /// Indices into `candidates` of as many unknowns as there are `constraints`, with the

@@ -1,10 +1,8 @@
-//! Lowering: the spanned AST to a [`Model`]. Names are resolved, `const` sizes, indices and
-//! `sum(...)` are evaluated, `let`s are inlined, expressions are built in the CAS, and the
-//! energy form is turned into M, q and B by Lagrange's equations:
-//!
-//! `d/dt ∂T/∂v − ∂T/∂y + ∂V/∂y + ∂D/∂v = Q(y, v, u)` gives
-//! `M = ∂²T/∂v∂v`, `q = ∂T/∂y − (∂²T/∂v∂y) v − ∂²T/∂v∂t − ∂V/∂y − ∂D/∂v + Q|_{u=0}` and
-//! `B = ∂Q/∂u`.
+//! Lowering: the spanned AST to a [`Model`]. Names are resolved ([`super::scope`]), `const`
+//! sizes, indices and `sum(...)` are evaluated ([`super::constant`]), `let`s are inlined
+//! ([`super::lets`]), every expression is built in the CAS and checked against the rules of
+//! [`super::validate`], and the energy form is turned into M, q and B by Lagrange's equations
+//! ([`crate::mechanics`]).
 //!
 //! Every error is collected with the span of the offending token; lowering goes on after an
 //! error where the rest can still be checked, so one run reports them all.
@@ -14,15 +12,20 @@
 //! (coordinates and states; inputs) and [`MAX_EXPONENT`] (powers of non-constant
 //! expressions).
 
-use std::collections::{BTreeMap, HashMap, HashSet};
+use std::collections::{BTreeMap, HashMap};
 
 use proc_macro2::Span;
-use servo_cas::{Cas, ExprId, Func, Matrix, Rational, Symbol};
+use servo_cas::{Cas, ExprId, Matrix, Rational, Symbol};
 
-use crate::ast::*;
+use super::ast::*;
+use super::constant::{FUNCTIONS, apply, binary, function, function_list};
+use super::lets::LetSlot;
+use super::parser::closest;
+use super::scope::{Class, Entity, Scope};
+use super::validate::{self, Allowed};
 use crate::diagnostic::Diagnostics;
-use crate::model::{Form, Model, Output, Parameter};
-use crate::parser::closest;
+use crate::mechanics::{self, Lagrangian};
+use crate::model::{Form, Model, ModelParts, Output, Parameter};
 
 /// `sum` ranges and indexed declarations larger than this are rejected (a typo such as
 /// `const f = 100000` should not hang the compiler).
@@ -46,28 +49,6 @@ pub const MAX_EXPONENT: i64 = 100;
 /// n = 3000 and in 21 s for n = 10 000 (release).
 pub const MAX_SUM_TERMS: usize = 64 * 65;
 
-const FUNCTIONS: &[&str] = &[
-    "sin", "cos", "tan", "exp", "ln", "sqrt", "abs", "der", "sum",
-];
-
-/// Parse and lower every model of a `.servo` source. `consts` overrides `const` sizes by name.
-pub fn compile_source(src: &str, consts: &HashMap<String, i64>) -> Result<Vec<Model>, Diagnostics> {
-    let asts = crate::parser::parse_source(src)?;
-    let mut out = Vec::new();
-    let mut diags = Diagnostics::default();
-    for ast in &asts {
-        match lower(ast, consts) {
-            Ok(m) => out.push(m),
-            Err(d) => diags.0.extend(d.0),
-        }
-    }
-    if diags.is_empty() {
-        Ok(out)
-    } else {
-        Err(diags)
-    }
-}
-
 /// The work budget of the lowering (the equations of motion from the energies): five times
 /// a later stage's `servo_cas::DEFAULT_WORK_LIMIT`. Its work grows like a power of the
 /// model's size, which the limits above bound, so this budget only caps the time. The largest
@@ -75,204 +56,26 @@ pub fn compile_source(src: &str, consts: &HashMap<String, i64>) -> Result<Vec<Mo
 /// lowers in 5.6 s in release (`examples/budget_cost`).
 pub const LOWERING_WORK_LIMIT: u64 = 5 * servo_cas::DEFAULT_WORK_LIMIT;
 
-/// Lower one model. `consts` overrides `const` sizes by name (`--const f=8`); an override
-/// naming no `const` of the model is an error.
-pub fn lower(ast: &ModelAst, consts: &HashMap<String, i64>) -> Result<Model, Diagnostics> {
-    let mut l = Lowerer::new(ast);
-    l.run(consts);
-    if l.diags.is_empty() {
-        Ok(l.finish())
-    } else {
-        Err(l.diags)
-    }
-}
-
-/// Evaluate a parameter value given as text (`--param alpha=pi/4`) to a constant in `cas`.
-pub fn constant_value(cas: &mut Cas, text: &str) -> Result<ExprId, String> {
-    let e = crate::parser::parse_expression(text).map_err(|d| d.to_string())?;
-    let mut diags = Diagnostics::default();
-    let v = constant(cas, &e, &mut diags);
-    match v {
-        Some(v) if diags.is_empty() => Ok(v),
-        _ => Err(diags
-            .iter()
-            .map(|d| d.message.clone())
-            .collect::<Vec<_>>()
-            .join("; ")),
-    }
-}
-
-/// A constant expression: numbers, `pi`, arithmetic and the functions.
-fn constant(cas: &mut Cas, e: &Expr, diags: &mut Diagnostics) -> Option<ExprId> {
-    let v = match &e.kind {
-        ExprKind::Number(r) => cas.number(r.clone()),
-        ExprKind::Name(n) if n == "pi" => cas.pi(),
-        ExprKind::Name(n) => {
-            diags.push(
-                n.span(),
-                format!(
-                    "`{n}` is not a constant: a value is a number, `pi`, or arithmetic on them"
-                ),
-            );
-            return None;
-        }
-        ExprKind::Neg(x) => {
-            let x = constant(cas, x, diags)?;
-            cas.neg(x)
-        }
-        ExprKind::Binary { op, lhs, rhs } => {
-            let a = constant(cas, lhs, diags);
-            let b = constant(cas, rhs, diags);
-            let (a, b) = (a?, b?);
-            if *op == BinOp::Div && b == cas.zero() {
-                diags.push(rhs.span, "division by zero in a constant expression");
-                return None;
-            }
-            binary(cas, *op, a, b)
-        }
-        ExprKind::Call { func, args } if args.len() == 1 => {
-            let Some(f) = function(&func.to_string()) else {
-                diags.push(
-                    func.span(),
-                    format!("`{func}` is not a function of a constant expression"),
-                );
-                return None;
-            };
-            let x = constant(cas, &args[0], diags)?;
-            apply(cas, f, x)
-        }
-        _ => {
-            diags.push(
-                e.span,
-                "expected a constant expression (numbers, `pi`, + - * / ^, functions)",
-            );
-            return None;
-        }
-    };
-    if cas.is_undefined(v) {
-        diags.push(
-            e.span,
-            "the value is undefined (division by zero or a function outside its domain)",
-        );
-        return None;
-    }
-    Some(v)
-}
-
 /// "1 entry", "2 entries".
 fn count(n: usize, one: &str, many: &str) -> String {
     format!("{n} {}", if n == 1 { one } else { many })
 }
 
-fn binary(cas: &mut Cas, op: BinOp, a: ExprId, b: ExprId) -> ExprId {
-    match op {
-        BinOp::Add => cas.add2(a, b),
-        BinOp::Sub => cas.sub(a, b),
-        BinOp::Mul => cas.mul2(a, b),
-        BinOp::Div => cas.div(a, b),
-        BinOp::Pow => cas.pow(a, b),
-    }
-}
-
-/// The elementary functions; `sqrt` is a power.
-#[derive(Clone, Copy)]
-enum Elementary {
-    Func(Func),
-    Sqrt,
-}
-
-fn function(name: &str) -> Option<Elementary> {
-    Some(match name {
-        "sin" => Elementary::Func(Func::Sin),
-        "cos" => Elementary::Func(Func::Cos),
-        "tan" => Elementary::Func(Func::Tan),
-        "exp" => Elementary::Func(Func::Exp),
-        "ln" => Elementary::Func(Func::Ln),
-        "abs" => Elementary::Func(Func::Abs),
-        "sqrt" => Elementary::Sqrt,
-        _ => return None,
-    })
-}
-
-fn apply(cas: &mut Cas, f: Elementary, x: ExprId) -> ExprId {
-    match f {
-        Elementary::Func(f) => cas.func(f, x),
-        Elementary::Sqrt => cas.sqrt(x),
-    }
-}
-
-/// What a declared name stands for.
-#[derive(Debug, Clone)]
-enum Entity {
-    Parameter(Symbol),
-    Const(i64),
-    /// A coordinate, input or state: one symbol, or `size` symbols `x[1]..x[size]`.
-    Variable {
-        symbols: Vec<Symbol>,
-        indexed: bool,
-    },
-    Output,
-    Let(usize),
-    /// Declared, but its declaration had an error (already reported): uses fail silently,
-    /// so one mistake does not cascade into "unknown name" errors.
-    Poisoned,
-}
-
-/// The classes of variables, for "may depend on" checks.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-enum Class {
-    Coordinate,
-    Velocity,
-    State,
-    Input,
-    Time,
-}
-
-impl Class {
-    fn describe(self) -> &'static str {
-        match self {
-            Class::Coordinate => "a coordinate",
-            Class::Velocity => "a velocity",
-            Class::State => "a state",
-            Class::Input => "an input",
-            Class::Time => "the time `t`",
-        }
-    }
-}
-
-/// Where a section's expressions may reach, and what to say when they reach further.
-struct Allowed<'a> {
-    classes: &'a [Class],
-    what: &'a str,
-}
-
-struct Lowerer<'a> {
-    ast: &'a ModelAst,
-    cas: Cas,
-    diags: Diagnostics,
+/// The state of one model's lowering.
+pub(super) struct Lowerer<'a> {
+    pub(super) ast: &'a ModelAst,
+    pub(super) cas: Cas,
+    pub(super) diags: Diagnostics,
     time: Symbol,
-    names: HashMap<String, (Entity, Span)>,
-    /// Class of every variable symbol (velocities included).
-    class_of: HashMap<Symbol, Class>,
-    /// Coordinate symbol → velocity symbol.
-    velocity_of: HashMap<Symbol, Symbol>,
-    parameters: Vec<Parameter>,
-    consts: Vec<(String, i64)>,
-    coordinates: Vec<Symbol>,
-    velocities: Vec<Symbol>,
-    states: Vec<Symbol>,
-    inputs: Vec<Symbol>,
-    lets: Vec<LetSlot<'a>>,
-    /// First use of each symbol in the expression being lowered, for pointed errors.
-    uses: BTreeMap<Symbol, Span>,
-    /// Where each variable symbol was declared.
-    declared_at: HashMap<Symbol, Span>,
-    /// A coordinate declaration failed: the equations of motion are not checked.
-    poisoned_coordinates: bool,
-    /// An input declaration failed: the number of inputs is not checked.
-    poisoned_inputs: bool,
+    /// What the declarations define.
+    pub(super) scope: Scope,
+    pub(super) parameters: Vec<Parameter>,
+    pub(super) consts: Vec<(String, i64)>,
+    pub(super) lets: Vec<LetSlot<'a>>,
     /// `let`s being lowered, innermost last, for naming cycles.
-    let_stack: Vec<usize>,
+    pub(super) let_stack: Vec<usize>,
+    /// First use of each symbol in the expression being lowered, for pointed errors.
+    pub(super) uses: BTreeMap<Symbol, Span>,
     /// Terms generated by `sum(...)` so far, against [`MAX_SUM_TERMS`].
     sum_terms: usize,
     // Results.
@@ -285,22 +88,8 @@ struct Lowerer<'a> {
     dynamics: Vec<ExprId>,
 }
 
-struct LetSlot<'a> {
-    binding: &'a Binding,
-    state: LetState,
-}
-
-#[derive(Clone, Copy)]
-enum LetState {
-    Pending,
-    Lowering,
-    /// Lowered, with the first-use spans of the symbols it contains (re-reported at uses).
-    Done(ExprId),
-    Failed,
-}
-
 impl<'a> Lowerer<'a> {
-    fn new(ast: &'a ModelAst) -> Lowerer<'a> {
+    pub(super) fn new(ast: &'a ModelAst) -> Lowerer<'a> {
         let mut cas = Cas::new();
         cas.set_work_limit(LOWERING_WORK_LIMIT);
         let time = cas.symbol("t");
@@ -309,21 +98,12 @@ impl<'a> Lowerer<'a> {
             cas,
             diags: Diagnostics::default(),
             time,
-            names: HashMap::new(),
-            class_of: HashMap::new(),
-            velocity_of: HashMap::new(),
+            scope: Scope::default(),
             parameters: Vec::new(),
             consts: Vec::new(),
-            coordinates: Vec::new(),
-            velocities: Vec::new(),
-            states: Vec::new(),
-            inputs: Vec::new(),
             lets: Vec::new(),
-            uses: BTreeMap::new(),
-            declared_at: HashMap::new(),
-            poisoned_coordinates: false,
-            poisoned_inputs: false,
             let_stack: Vec::new(),
+            uses: BTreeMap::new(),
             sum_terms: 0,
             form: Form::FirstOrder,
             outputs: Vec::new(),
@@ -335,7 +115,7 @@ impl<'a> Lowerer<'a> {
         }
     }
 
-    fn error(&mut self, span: Span, msg: impl Into<String>) {
+    pub(super) fn error(&mut self, span: Span, msg: impl Into<String>) {
         // Past the work budget the derivatives are undefined, and the checks on them (inputs
         // entering linearly, …) would report follow-on errors: only the budget is reported.
         if !self.cas.over_budget() {
@@ -343,15 +123,15 @@ impl<'a> Lowerer<'a> {
         }
     }
 
-    fn sections(&self) -> impl Iterator<Item = &'a Section> + 'a {
+    pub(super) fn sections(&self) -> impl Iterator<Item = &'a Section> + 'a {
         self.ast.sections.iter()
     }
 
-    fn run(&mut self, overrides: &HashMap<String, i64>) {
+    pub(super) fn run(&mut self, overrides: &HashMap<String, i64>) {
         self.check_duplicate_sections();
         self.declare_consts(overrides);
         self.declare_parameters();
-        self.class_of.insert(self.time, Class::Time);
+        self.scope.class_of.insert(self.time, Class::Time);
         for s in self.sections() {
             match &s.kind {
                 SectionKind::Coordinates(ds) => self.declare_variables(ds, Class::Coordinate),
@@ -365,10 +145,7 @@ impl<'a> Lowerer<'a> {
                 SectionKind::Let(b) => {
                     let i = self.lets.len();
                     if self.declare(&b.name.to_string(), Entity::Let(i), b.name.span()) {
-                        self.lets.push(LetSlot {
-                            binding: b,
-                            state: LetState::Pending,
-                        });
+                        self.add_let(b);
                     }
                 }
                 SectionKind::Outputs(bs) => {
@@ -385,6 +162,7 @@ impl<'a> Lowerer<'a> {
         }
         self.mechanics();
         self.lower_constraints();
+        self.check_multiplier_names();
         self.lower_dynamics();
         self.lower_outputs();
         if let Err(e) = self.cas.check_budget() {
@@ -393,21 +171,38 @@ impl<'a> Lowerer<'a> {
         }
     }
 
-    fn finish(mut self) -> Model {
-        let n = self.coordinates.len();
-        let m = self.inputs.len();
+    /// The multipliers are called `lambda1`, `lambda2`, … in every formulation and in the
+    /// CSV: a declared name of that form would be the same symbol.
+    fn check_multiplier_names(&mut self) {
+        for i in 1..=self.constraints.len() {
+            let name = format!("lambda{i}");
+            if let Some((_, span)) = self.scope.names.get(&name) {
+                let span = *span;
+                self.error(span, format!("`{name}` is the multiplier of geometric constraint {i}: choose another name"));
+            }
+        }
+    }
+
+    pub(super) fn finish(mut self) -> Model {
+        let n = self.scope.coordinates.len();
+        let m = self.scope.inputs.len();
         let zero = self.cas.zero();
-        Model {
+        let multipliers = (1..=self.constraints.len())
+            .map(|i| self.cas.symbol(&format!("lambda{i}")))
+            .collect();
+        let scope = std::mem::take(&mut self.scope);
+        Model::from_parts(ModelParts {
             name: self.ast.name.to_string(),
             doc: self.ast.doc.clone(),
             time: self.time,
             parameters: std::mem::take(&mut self.parameters),
             consts: std::mem::take(&mut self.consts),
             form: self.form,
-            coordinates: std::mem::take(&mut self.coordinates),
-            velocities: std::mem::take(&mut self.velocities),
-            states: std::mem::take(&mut self.states),
-            inputs: std::mem::take(&mut self.inputs),
+            coordinates: scope.coordinates,
+            velocities: scope.velocities,
+            states: scope.states,
+            inputs: scope.inputs,
+            multipliers,
             outputs: std::mem::take(&mut self.outputs),
             mass_matrix: self
                 .mass_matrix
@@ -430,310 +225,7 @@ impl<'a> Lowerer<'a> {
                 self.cas.reset_work();
                 self.cas
             },
-        }
-    }
-
-    // ---- declarations ----------------------------------------------------------------------
-
-    fn check_duplicate_sections(&mut self) {
-        let mut seen: HashMap<&'static str, Span> = HashMap::new();
-        for s in self.sections() {
-            let k = s.kind.keyword();
-            if matches!(k, "const" | "let") {
-                continue;
-            }
-            if seen.contains_key(k) {
-                self.error(
-                    s.keyword,
-                    format!("duplicate section `{k}`: each section may appear at most once"),
-                );
-            } else {
-                seen.insert(k, s.keyword);
-            }
-        }
-    }
-
-    /// Declare `name`; false (and an error) if it is taken or reserved.
-    fn declare(&mut self, name: &str, entity: Entity, span: Span) -> bool {
-        if matches!(name, "pi" | "t") || FUNCTIONS.contains(&name) {
-            self.error(
-                span,
-                format!("`{name}` is reserved (the constant pi, the time t, or a function): choose another name"),
-            );
-            return false;
-        }
-        if self.names.contains_key(name) {
-            self.error(
-                span,
-                format!("duplicate name `{name}`: it is already declared in this model"),
-            );
-            return false;
-        }
-        self.names.insert(name.to_owned(), (entity, span));
-        true
-    }
-
-    fn declare_consts(&mut self, overrides: &HashMap<String, i64>) {
-        let mut used = HashSet::new();
-        for s in self.sections() {
-            let SectionKind::Const(b) = &s.kind else {
-                continue;
-            };
-            let name = b.name.to_string();
-            let value = match overrides.get(&name) {
-                Some(v) => {
-                    used.insert(name.clone());
-                    Some(*v)
-                }
-                None => self.int_expr(&b.value, &HashMap::new()),
-            };
-            match value {
-                Some(v) if (0..=MAX_SIZE).contains(&v) => {
-                    if self.declare(&name, Entity::Const(v), b.name.span()) {
-                        self.consts.push((name, v));
-                    }
-                }
-                Some(v) => {
-                    self.error(
-                        b.value.span,
-                        format!("`const {name}` is {v}: sizes must lie in 0..={MAX_SIZE}"),
-                    );
-                    self.declare(&name, Entity::Poisoned, b.name.span());
-                }
-                None => {
-                    self.declare(&name, Entity::Poisoned, b.name.span());
-                }
-            }
-        }
-        let mut unknown: Vec<&String> = overrides.keys().filter(|k| !used.contains(*k)).collect();
-        unknown.sort();
-        for k in unknown {
-            let known: Vec<&str> = self.consts.iter().map(|(n, _)| n.as_str()).collect();
-            let hint = if known.is_empty() {
-                "the model declares no `const`".to_owned()
-            } else {
-                format!("its consts are {}", known.join(", "))
-            };
-            self.error(
-                self.ast.name.span(),
-                format!(
-                    "`--const {k}=…` names no `const` of model `{}`: {hint}",
-                    self.ast.name
-                ),
-            );
-        }
-    }
-
-    fn declare_parameters(&mut self) {
-        for s in self.sections() {
-            let SectionKind::Parameters(bs) = &s.kind else {
-                continue;
-            };
-            for b in bs {
-                let name = b.name.to_string();
-                let value = constant(&mut self.cas, &b.value, &mut self.diags);
-                let symbol = self.cas.symbol(&name);
-                if self.declare(&name, Entity::Parameter(symbol), b.name.span())
-                    && let Some(default) = value
-                {
-                    self.parameters.push(Parameter {
-                        name,
-                        symbol,
-                        default,
-                    });
-                }
-            }
-        }
-    }
-
-    fn declare_variables(&mut self, ds: &[Declared], class: Class) {
-        for d in ds {
-            let name = d.name.to_string();
-            let (symbols, indexed) = match &d.size {
-                None => (vec![self.cas.symbol(&name)], false),
-                Some(size) => {
-                    let Some(n) = self.int_expr(size, &HashMap::new()) else {
-                        self.poison(&name, d.name.span(), class);
-                        continue;
-                    };
-                    if !(1..=MAX_SIZE).contains(&n) {
-                        self.error(size.span, format!("`{name}[{n}]`: an indexed declaration needs a size in 1..={MAX_SIZE}"));
-                        self.poison(&name, d.name.span(), class);
-                        continue;
-                    }
-                    if !self.dimension_ok(&name, n as usize, size.span, class) {
-                        self.poison(&name, d.name.span(), class);
-                        continue;
-                    }
-                    (
-                        (1..=n)
-                            .map(|i| self.cas.symbol(&format!("{name}[{i}]")))
-                            .collect(),
-                        true,
-                    )
-                }
-            };
-            if d.size.is_none() && !self.dimension_ok(&name, 1, d.name.span(), class) {
-                self.poison(&name, d.name.span(), class);
-                continue;
-            }
-            if !self.declare(
-                &name,
-                Entity::Variable {
-                    symbols: symbols.clone(),
-                    indexed,
-                },
-                d.name.span(),
-            ) {
-                continue;
-            }
-            for s in symbols {
-                self.class_of.insert(s, class);
-                self.declared_at.insert(s, d.name.span());
-                match class {
-                    Class::Coordinate => {
-                        let v = self
-                            .cas
-                            .symbol(&format!("der({})", self.cas.symbol_name(s).to_owned()));
-                        self.class_of.insert(v, Class::Velocity);
-                        self.velocity_of.insert(s, v);
-                        self.coordinates.push(s);
-                        self.velocities.push(v);
-                    }
-                    Class::Input => self.inputs.push(s),
-                    Class::State => self.states.push(s),
-                    _ => {}
-                }
-            }
-        }
-    }
-
-    /// Whether declaring `n` more variables of `class` keeps the model within
-    /// [`MAX_DIMENSION`]; an error at `span` if not.
-    fn dimension_ok(&mut self, name: &str, n: usize, span: Span, class: Class) -> bool {
-        let (have, what) = match class {
-            Class::Coordinate | Class::State => (
-                self.coordinates.len() + self.states.len(),
-                "coordinates and states",
-            ),
-            Class::Input => (self.inputs.len(), "inputs"),
-            _ => return true,
-        };
-        if have + n <= MAX_DIMENSION {
-            return true;
-        }
-        self.error(
-            span,
-            format!(
-                "`{name}` makes {} {what}, more than the {MAX_DIMENSION} the compiler accepts (the equations of motion and the analysis grow like a high power of the dimension)",
-                have + n
-            ),
-        );
-        false
-    }
-
-    /// A variable whose declaration failed: known, silent on use.
-    fn poison(&mut self, name: &str, span: Span, class: Class) {
-        if self.declare(name, Entity::Poisoned, span) {
-            match class {
-                Class::Coordinate => self.poisoned_coordinates = true,
-                Class::Input => self.poisoned_inputs = true,
-                _ => {}
-            }
-        }
-    }
-
-    // ---- integer expressions (sizes, indices, ranges) --------------------------------------
-
-    fn int_expr(&mut self, e: &Expr, env: &HashMap<String, i64>) -> Option<i64> {
-        match &e.kind {
-            ExprKind::Number(r) => {
-                if r.is_integer() {
-                    let v = r.to_integer();
-                    match i64::try_from(v) {
-                        Ok(v) => Some(v),
-                        Err(_) => {
-                            self.error(e.span, "integer too large");
-                            None
-                        }
-                    }
-                } else {
-                    let written = e.span.source_text().unwrap_or_else(|| r.to_string());
-                    self.error(e.span, format!("expected an integer, found `{written}`"));
-                    None
-                }
-            }
-            ExprKind::Name(n) => {
-                let name = n.to_string();
-                if let Some(v) = env.get(&name) {
-                    return Some(*v);
-                }
-                match self.names.get(&name) {
-                    Some((Entity::Const(v), _)) => Some(*v),
-                    Some((Entity::Poisoned, _)) => None,
-                    Some(_) => {
-                        self.error(n.span(), format!("`{name}` is not an integer constant: sizes and indices use `const`s, numbers and summation variables"));
-                        None
-                    }
-                    None => {
-                        let mut candidates: Vec<&str> = env.keys().map(String::as_str).collect();
-                        candidates.extend(self.consts.iter().map(|(n, _)| n.as_str()));
-                        let hint = closest(&name, &candidates)
-                            .map(|c| format!(" (did you mean `{c}`?)"))
-                            .unwrap_or_default();
-                        self.error(
-                            n.span(),
-                            format!("unknown name `{name}` in an integer expression{hint}"),
-                        );
-                        None
-                    }
-                }
-            }
-            ExprKind::Neg(x) => {
-                let v = self.int_expr(x, env)?;
-                let r = v.checked_neg();
-                if r.is_none() {
-                    self.error(e.span, "integer overflow in an integer expression");
-                }
-                r
-            }
-            ExprKind::Binary { op, lhs, rhs } => {
-                let a = self.int_expr(lhs, env);
-                let b = self.int_expr(rhs, env);
-                let (a, b) = (a?, b?);
-                let r = match op {
-                    BinOp::Add => a.checked_add(b),
-                    BinOp::Sub => a.checked_sub(b),
-                    BinOp::Mul => a.checked_mul(b),
-                    BinOp::Div => {
-                        if b == 0 {
-                            self.error(rhs.span, "division by zero in an integer expression");
-                            return None;
-                        }
-                        match a.checked_rem(b) {
-                            Some(0) => a.checked_div(b),
-                            Some(_) => {
-                                self.error(e.span, format!("{a}/{b} is not an integer"));
-                                return None;
-                            }
-                            None => None,
-                        }
-                    }
-                    BinOp::Pow => u32::try_from(b).ok().and_then(|b| a.checked_pow(b)),
-                };
-                if r.is_none() {
-                    self.error(
-                        e.span,
-                        "integer overflow (or a negative exponent) in an integer expression",
-                    );
-                }
-                r
-            }
-            _ => {
-                self.error(e.span, "expected an integer expression (numbers, `const`s, summation variables, + - * / ^)");
-                None
-            }
-        }
+        })
     }
 
     // ---- expressions -----------------------------------------------------------------------
@@ -746,36 +238,12 @@ impl<'a> Lowerer<'a> {
         Some(v)
     }
 
-    fn check_allowed(&mut self, v: ExprId, allowed: &Allowed) {
-        let mut bad: Vec<(Span, String)> = Vec::new();
-        for s in self.cas.free_symbols(v) {
-            let Some(class) = self.class_of.get(&s) else {
-                continue; // a parameter
-            };
-            if !allowed.classes.contains(class) {
-                let span = self.uses.get(&s).copied().unwrap_or_else(Span::call_site);
-                let name = self.cas.symbol_name(s).to_owned();
-                bad.push((
-                    span,
-                    format!(
-                        "{} may not depend on {} (`{name}` here)",
-                        allowed.what,
-                        class.describe()
-                    ),
-                ));
-            }
-        }
-        for (span, msg) in bad {
-            self.error(span, msg);
-        }
-    }
-
     fn use_symbol(&mut self, s: Symbol, span: Span) -> ExprId {
         self.uses.entry(s).or_insert(span);
         self.cas.sym_expr(s)
     }
 
-    fn expr(&mut self, e: &Expr, env: &HashMap<String, i64>) -> Option<ExprId> {
+    pub(super) fn expr(&mut self, e: &Expr, env: &HashMap<String, i64>) -> Option<ExprId> {
         let v = match &e.kind {
             ExprKind::Number(r) => self.cas.number(r.clone()),
             ExprKind::Name(n) => self.name(n, env)?,
@@ -821,7 +289,7 @@ impl<'a> Lowerer<'a> {
                     return None;
                 }
                 let name = var.to_string();
-                if self.names.contains_key(&name) || env.contains_key(&name) {
+                if self.scope.names.contains_key(&name) || env.contains_key(&name) {
                     self.error(var.span(), format!("the summation variable `{name}` shadows a declared name: choose another"));
                     return None;
                 }
@@ -864,8 +332,8 @@ impl<'a> Lowerer<'a> {
             "t" => return Some(self.use_symbol(self.time, n.span())),
             _ => {}
         }
-        let Some((entity, _)) = self.names.get(&name).cloned() else {
-            let mut candidates: Vec<&str> = self.names.keys().map(String::as_str).collect();
+        let Some((entity, _)) = self.scope.names.get(&name).cloned() else {
+            let mut candidates: Vec<&str> = self.scope.names.keys().map(String::as_str).collect();
             candidates.extend(env.keys().map(String::as_str));
             candidates.extend(["pi", "t"]);
             candidates.sort();
@@ -913,63 +381,6 @@ impl<'a> Lowerer<'a> {
         }
     }
 
-    fn let_value(&mut self, i: usize) -> Option<ExprId> {
-        match self.lets[i].state {
-            LetState::Done(v) => Some(v),
-            LetState::Failed => None,
-            LetState::Lowering => {
-                let b = self.lets[i].binding;
-                let start = self.let_stack.iter().position(|k| *k == i).unwrap_or(0);
-                let mut names: Vec<String> = self.let_stack[start..]
-                    .iter()
-                    .map(|k| self.lets[*k].binding.name.to_string())
-                    .collect();
-                names.push(b.name.to_string());
-                if names.len() > 2 {
-                    let via: Vec<String> = names[1..names.len() - 1]
-                        .iter()
-                        .map(|n| format!("`{n}`"))
-                        .collect();
-                    let msg = format!(
-                        "`let {}` refers to itself through {} (a cycle of `let`s: {})",
-                        b.name,
-                        via.join(", "),
-                        names.join(" → ")
-                    );
-                    self.error(b.name.span(), msg);
-                    for k in self.let_stack[start..].iter().copied() {
-                        self.lets[k].state = LetState::Failed;
-                    }
-                    return None;
-                }
-                self.error(
-                    b.name.span(),
-                    format!("`let {}` refers to itself (a cycle of `let`s)", b.name),
-                );
-                self.lets[i].state = LetState::Failed;
-                None
-            }
-            LetState::Pending => {
-                self.lets[i].state = LetState::Lowering;
-                self.let_stack.push(i);
-                let b = self.lets[i].binding;
-                let saved = std::mem::take(&mut self.uses);
-                let v = self.expr(&b.value, &HashMap::new());
-                self.uses = saved;
-                self.let_stack.pop();
-                // A cycle may have marked it failed meanwhile.
-                if matches!(self.lets[i].state, LetState::Failed) {
-                    return None;
-                }
-                self.lets[i].state = match v {
-                    Some(v) => LetState::Done(v),
-                    None => LetState::Failed,
-                };
-                v
-            }
-        }
-    }
-
     /// `x[i]`: the symbol of the i-th element.
     fn indexed(
         &mut self,
@@ -979,7 +390,7 @@ impl<'a> Lowerer<'a> {
     ) -> Option<Symbol> {
         let key = name.to_string();
         let i = self.int_expr(index, env);
-        match self.names.get(&key).cloned() {
+        match self.scope.names.get(&key).cloned() {
             Some((
                 Entity::Variable {
                     symbols,
@@ -1010,7 +421,7 @@ impl<'a> Lowerer<'a> {
                 None
             }
             None => {
-                let candidates: Vec<&str> = self.names.keys().map(String::as_str).collect();
+                let candidates: Vec<&str> = self.scope.names.keys().map(String::as_str).collect();
                 let hint = closest(&key, &candidates)
                     .map(|c| format!(" (did you mean `{c}`?)"))
                     .unwrap_or_default();
@@ -1029,7 +440,7 @@ impl<'a> Lowerer<'a> {
         what: &str,
     ) -> Option<Symbol> {
         let s = match &e.kind {
-            ExprKind::Name(n) => match self.names.get(&n.to_string()).cloned() {
+            ExprKind::Name(n) => match self.scope.names.get(&n.to_string()).cloned() {
                 Some((
                     Entity::Variable {
                         symbols,
@@ -1044,9 +455,11 @@ impl<'a> Lowerer<'a> {
                 }
                 Some((Entity::Poisoned, _)) => return None,
                 _ => {
-                    if !self.names.contains_key(&n.to_string()) && !env.contains_key(&n.to_string())
+                    if !self.scope.names.contains_key(&n.to_string())
+                        && !env.contains_key(&n.to_string())
                     {
-                        let candidates: Vec<&str> = self.names.keys().map(String::as_str).collect();
+                        let candidates: Vec<&str> =
+                            self.scope.names.keys().map(String::as_str).collect();
                         let hint = closest(&n.to_string(), &candidates)
                             .map(|c| format!(" (did you mean `{c}`?)"))
                             .unwrap_or_default();
@@ -1090,9 +503,9 @@ impl<'a> Lowerer<'a> {
         if name == "der" {
             let what = "the argument of `der`";
             let s = self.coordinate_of(&args[0], env, what)?;
-            return match self.class_of.get(&s) {
+            return match self.scope.class_of.get(&s) {
                 Some(Class::Coordinate) => {
-                    let v = self.velocity_of[&s];
+                    let v = self.scope.velocity_of[&s];
                     Some(self.use_symbol(v, span))
                 }
                 Some(Class::State) => {
@@ -1112,10 +525,16 @@ impl<'a> Lowerer<'a> {
             };
         }
         let Some(f) = function(&name) else {
-            let hint = closest(&name, FUNCTIONS)
+            let hint = closest(&name, &FUNCTIONS)
                 .map(|c| format!(" (did you mean `{c}`?)"))
                 .unwrap_or_default();
-            self.error(func.span(), format!("unknown function `{name}`{hint}: the functions are sin, cos, tan, exp, ln, sqrt, abs, der and sum"));
+            self.error(
+                func.span(),
+                format!(
+                    "unknown function `{name}`{hint}: the functions are {}",
+                    function_list()
+                ),
+            );
             return None;
         };
         let x = self.expr(&args[0], env)?;
@@ -1155,8 +574,8 @@ impl<'a> Lowerer<'a> {
             self.error(later.keyword, format!("`{a}` (explicit form) and `{b}` (energy form) cannot be mixed: write the equations of motion either as mass_matrix/forces/input_matrix or as energies with generalized_forces"));
             return;
         }
-        let n = self.coordinates.len();
-        if self.poisoned_coordinates {
+        let n = self.scope.coordinates.len();
+        if self.scope.poisoned_coordinates {
             return;
         }
         if n == 0 {
@@ -1183,32 +602,22 @@ impl<'a> Lowerer<'a> {
     }
 
     fn explicit_form(&mut self) {
-        let n = self.coordinates.len();
-        let m = self.inputs.len();
-        let mm = Allowed {
-            classes: &[Class::Coordinate, Class::Time],
-            what: "the mass matrix",
-        };
-        let qa = Allowed {
-            classes: &[
-                Class::Coordinate,
-                Class::Velocity,
-                Class::State,
-                Class::Time,
-            ],
-            what: "the forces (inputs enter through `input_matrix`)",
-        };
-        let ba = Allowed {
-            classes: &[Class::Coordinate],
-            what: "the input matrix",
-        };
+        let n = self.scope.coordinates.len();
+        let m = self.scope.inputs.len();
         match self.find("mass_matrix") {
             Some(Section {
                 kind: SectionKind::MassMatrix(rows),
                 keyword,
             }) => {
-                self.mass_matrix =
-                    self.matrix(rows, *keyword, n, n, "mass_matrix", "coordinate", &mm);
+                self.mass_matrix = self.matrix(
+                    rows,
+                    *keyword,
+                    n,
+                    n,
+                    "mass_matrix",
+                    "coordinate",
+                    &validate::MASS_MATRIX,
+                );
             }
             _ => {
                 let span = self
@@ -1232,7 +641,10 @@ impl<'a> Lowerer<'a> {
                     ),
                 );
             }
-            let fs: Vec<Option<ExprId>> = fs.iter().map(|f| self.checked(f, &qa)).collect();
+            let fs: Vec<Option<ExprId>> = fs
+                .iter()
+                .map(|f| self.checked(f, &validate::FORCES))
+                .collect();
             if fs.len() == n && fs.iter().all(Option::is_some) {
                 self.forces = fs.into_iter().flatten().collect();
             }
@@ -1242,9 +654,16 @@ impl<'a> Lowerer<'a> {
                 kind: SectionKind::InputMatrix(rows),
                 keyword,
             }) => {
-                if !self.poisoned_inputs {
-                    self.input_matrix =
-                        self.matrix(rows, *keyword, n, m, "input_matrix", "input", &ba);
+                if !self.scope.poisoned_inputs {
+                    self.input_matrix = self.matrix(
+                        rows,
+                        *keyword,
+                        n,
+                        m,
+                        "input_matrix",
+                        "input",
+                        &validate::INPUT_MATRIX,
+                    );
                 }
             }
             _ => {
@@ -1310,40 +729,13 @@ impl<'a> Lowerer<'a> {
     }
 
     fn energy_form(&mut self) {
-        let ta = Allowed {
-            classes: &[Class::Coordinate, Class::Velocity, Class::Time],
-            what: "the kinetic energy",
-        };
-        let va = Allowed {
-            classes: &[Class::Coordinate, Class::State, Class::Time],
-            what: "the potential energy",
-        };
-        let da = Allowed {
-            classes: &[
-                Class::Coordinate,
-                Class::Velocity,
-                Class::State,
-                Class::Time,
-            ],
-            what: "the dissipation function",
-        };
-        let qa = Allowed {
-            classes: &[
-                Class::Coordinate,
-                Class::Velocity,
-                Class::State,
-                Class::Time,
-                Class::Input,
-            ],
-            what: "a generalized force",
-        };
         let zero = self.cas.zero();
         let t_section = self.find("kinetic_energy");
         let t = match t_section {
             Some(Section {
                 kind: SectionKind::KineticEnergy(e),
                 ..
-            }) => self.checked(e, &ta),
+            }) => self.checked(e, &validate::KINETIC_ENERGY),
             _ => {
                 let span = self
                     .find("potential_energy")
@@ -1358,17 +750,17 @@ impl<'a> Lowerer<'a> {
             Some(Section {
                 kind: SectionKind::PotentialEnergy(e),
                 ..
-            }) => self.checked(e, &va),
+            }) => self.checked(e, &validate::POTENTIAL_ENERGY),
             _ => Some(zero),
         };
         let d = match self.find("dissipation") {
             Some(Section {
                 kind: SectionKind::Dissipation(e),
                 ..
-            }) => self.checked(e, &da),
+            }) => self.checked(e, &validate::DISSIPATION),
             _ => Some(zero),
         };
-        let n = self.coordinates.len();
+        let n = self.scope.coordinates.len();
         let mut generalized = vec![zero; n];
         let mut generalized_ok = true;
         if let Some(Section {
@@ -1383,12 +775,12 @@ impl<'a> Lowerer<'a> {
                     &HashMap::new(),
                     "the left side of a generalized force",
                 );
-                let rhs = self.checked(&eq.rhs, &qa);
+                let rhs = self.checked(&eq.rhs, &validate::GENERALIZED_FORCE);
                 let (Some(c), Some(rhs)) = (c, rhs) else {
                     generalized_ok = false;
                     continue;
                 };
-                if self.class_of.get(&c) != Some(&Class::Coordinate) {
+                if self.scope.class_of.get(&c) != Some(&Class::Coordinate) {
                     self.error(eq.lhs.span, format!("the left side of a generalized force must be a coordinate, and `{}` is not one", self.cas.symbol_name(c)));
                     generalized_ok = false;
                     continue;
@@ -1411,6 +803,7 @@ impl<'a> Lowerer<'a> {
                     continue;
                 }
                 let i = self
+                    .scope
                     .coordinates
                     .iter()
                     .position(|x| *x == c)
@@ -1424,97 +817,29 @@ impl<'a> Lowerer<'a> {
         if !generalized_ok {
             return;
         }
-        let coords = self.coordinates.clone();
-        let vels = self.velocities.clone();
-        let inputs = self.inputs.clone();
-        let cas = &mut self.cas;
-        let mut mass = Matrix::zeros(n, n, zero);
-        let mut forces = Vec::with_capacity(n);
-        let mut quadratic = true;
-        let velocity_set: std::collections::HashSet<Symbol> = vels.iter().copied().collect();
-        for i in 0..n {
-            let dt_dv = cas.diff(t, vels[i]);
-            for (j, vj) in vels.iter().enumerate() {
-                let mij = cas.diff(dt_dv, *vj);
-                if cas.depends_on_any(mij, &velocity_set) {
-                    quadratic = false;
-                }
-                let mij = cas.simplify(mij);
-                mass.set(i, j, mij);
-            }
-            let mut terms = vec![cas.diff(t, coords[i])];
-            for j in 0..n {
-                let g = cas.diff(dt_dv, coords[j]);
-                let vj = cas.sym_expr(vels[j]);
-                let gv = cas.mul2(g, vj);
-                terms.push(cas.neg(gv));
-            }
-            let dtt = cas.diff(dt_dv, self.time);
-            terms.push(cas.neg(dtt));
-            let dv = cas.diff(v, coords[i]);
-            terms.push(cas.neg(dv));
-            let dd = cas.diff(d, vels[i]);
-            terms.push(cas.neg(dd));
-            let no_inputs: HashMap<Symbol, ExprId> = inputs.iter().map(|u| (*u, zero)).collect();
-            terms.push(cas.substitute(generalized[i], &no_inputs));
-            let qi = cas.add(&terms);
-            forces.push(cas.simplify(qi));
-        }
-        if !quadratic {
+        let (coordinates, velocities, inputs) = (
+            self.scope.coordinates.clone(),
+            self.scope.velocities.clone(),
+            self.scope.inputs.clone(),
+        );
+        let lagrangian = Lagrangian {
+            kinetic: t,
+            potential: v,
+            dissipation: d,
+            generalized: &generalized,
+            coordinates: &coordinates,
+            velocities: &velocities,
+            inputs: &inputs,
+            time: self.time,
+        };
+        let Ok(eom) = mechanics::lagrange(&mut self.cas, &lagrangian) else {
             let span = t_section.map_or(self.ast.name.span(), |s| s.keyword);
             self.error(span, "the kinetic energy must be quadratic in the velocities (its Hessian, the mass matrix, may not depend on them)");
             return;
-        }
-        let mut b = Matrix::zeros(n, inputs.len(), zero);
-        for (i, g) in generalized.iter().enumerate() {
-            for (k, u) in inputs.iter().enumerate() {
-                let bik = self.cas.diff(*g, *u);
-                b.set(i, k, bik);
-            }
-        }
-        self.mass_matrix = Some(mass);
-        self.forces = forces;
-        self.input_matrix = Some(b);
-    }
-
-    /// Inputs must enter linearly, with coefficients free of inputs.
-    fn affine_in_inputs(&mut self, e: ExprId, span: Span, what: &str) -> bool {
-        for u in self.inputs.clone() {
-            let du = self.cas.diff(e, u);
-            let bad = self.inputs.iter().any(|w| {
-                let d2 = self.cas.diff(du, *w);
-                !self.cas.is_zero(d2)
-            });
-            if bad {
-                let name = self.cas.symbol_name(u).to_owned();
-                let at = self.uses.get(&u).copied().unwrap_or(span);
-                self.error(at, format!("the input `{name}` enters {what} nonlinearly: inputs must enter linearly (as B(y) u)"));
-                return false;
-            }
-        }
-        true
-    }
-
-    /// In a generalized force, each input's coefficient is an entry of B(y): it may depend
-    /// on the coordinates (and parameters) only.
-    fn input_coefficients_on_coordinates(&mut self, e: ExprId, span: Span) -> bool {
-        for u in self.inputs.clone() {
-            let du = self.cas.diff(e, u);
-            for s in self.cas.free_symbols(du) {
-                let class = self.class_of.get(&s).copied();
-                if matches!(
-                    class,
-                    Some(Class::Velocity | Class::State | Class::Time | Class::Input)
-                ) {
-                    let at = self.uses.get(&s).copied().unwrap_or(span);
-                    let input = self.cas.symbol_name(u).to_owned();
-                    let by = self.cas.symbol_name(s).to_owned();
-                    self.error(at, format!("the input `{input}` is multiplied by `{by}`, {}: in a generalized force an input's coefficient is an entry of B(y) and may depend on the coordinates only", class.map_or("a variable", Class::describe)));
-                    return false;
-                }
-            }
-        }
-        true
+        };
+        self.mass_matrix = Some(eom.mass_matrix);
+        self.forces = eom.forces;
+        self.input_matrix = Some(eom.input_matrix);
     }
 
     fn lower_constraints(&mut self) {
@@ -1525,16 +850,12 @@ impl<'a> Lowerer<'a> {
         else {
             return;
         };
-        if self.coordinates.is_empty() {
+        if self.scope.coordinates.is_empty() {
             self.error(*keyword, "`constraints` needs `coordinates { ... }`");
             return;
         }
-        let allowed = Allowed {
-            classes: &[Class::Coordinate],
-            what: "a geometric constraint (holonomic, c_g(y) = 0)",
-        };
         for c in cs {
-            if let Some(v) = self.checked(c, &allowed) {
+            if let Some(v) = self.checked(c, &validate::CONSTRAINT) {
                 if self.cas.is_zero(v) {
                     self.error(c.span, "this constraint is identically zero");
                     continue;
@@ -1553,7 +874,7 @@ impl<'a> Lowerer<'a> {
             }) => Some((eqs, *keyword)),
             _ => None,
         };
-        let n = self.states.len();
+        let n = self.scope.states.len();
         let Some((eqs, keyword)) = dynamics else {
             if let Some(s) = states_section
                 && n > 0
@@ -1569,16 +890,6 @@ impl<'a> Lowerer<'a> {
             self.error(keyword, "`dynamics` needs `states { ... }`");
             return;
         }
-        let allowed = Allowed {
-            classes: &[
-                Class::Coordinate,
-                Class::Velocity,
-                Class::State,
-                Class::Input,
-                Class::Time,
-            ],
-            what: "a state's dynamics",
-        };
         let zero = self.cas.zero();
         let mut rhs: Vec<Option<ExprId>> = vec![None; n];
         // States with an equation, even one whose right side has an error.
@@ -1598,18 +909,23 @@ impl<'a> Lowerer<'a> {
                 }
             };
             if let Some((s, _)) = state
-                && let Some(i) = self.states.iter().position(|w| *w == s)
+                && let Some(i) = self.scope.states.iter().position(|w| *w == s)
             {
                 given[i] = true;
             }
-            let value = self.checked(&eq.rhs, &allowed);
+            let value = self.checked(&eq.rhs, &validate::DYNAMICS);
             let (Some((s, span)), Some(value)) = (state, value) else {
                 continue;
             };
             if !self.affine_in_inputs(value, eq.rhs.span, "a state's dynamics") {
                 continue;
             }
-            let i = self.states.iter().position(|w| *w == s).expect("a state");
+            let i = self
+                .scope
+                .states
+                .iter()
+                .position(|w| *w == s)
+                .expect("a state");
             if rhs[i].is_some() {
                 self.error(
                     span,
@@ -1623,8 +939,8 @@ impl<'a> Lowerer<'a> {
         let mut missing: BTreeMap<(usize, usize), (Span, Vec<String>)> = BTreeMap::new();
         for (i, g) in given.iter().enumerate() {
             if !g {
-                let w = self.states[i];
-                let span = self.declared_at.get(&w).copied().unwrap_or(keyword);
+                let w = self.scope.states[i];
+                let span = self.scope.declared_at.get(&w).copied().unwrap_or(keyword);
                 let key = (span.start().line, span.start().column);
                 let name = self.cas.symbol_name(w).to_owned();
                 missing
@@ -1652,7 +968,7 @@ impl<'a> Lowerer<'a> {
 
     fn coordinate_of_state(&mut self, e: &Expr) -> Option<Symbol> {
         let s = match &e.kind {
-            ExprKind::Name(n) => match self.names.get(&n.to_string()).cloned() {
+            ExprKind::Name(n) => match self.scope.names.get(&n.to_string()).cloned() {
                 Some((
                     Entity::Variable {
                         symbols,
@@ -1667,7 +983,7 @@ impl<'a> Lowerer<'a> {
             _ => None,
         };
         match s {
-            Some(s) if self.class_of.get(&s) == Some(&Class::State) => Some(s),
+            Some(s) if self.scope.class_of.get(&s) == Some(&Class::State) => Some(s),
             _ => {
                 self.error(e.span, "the left side of a dynamics equation must be `der(w)` for a declared state `w`");
                 None
@@ -1677,7 +993,7 @@ impl<'a> Lowerer<'a> {
 
     fn lower_outputs(&mut self) {
         let section = self.find("outputs");
-        let m = self.inputs.len();
+        let m = self.scope.inputs.len();
         let bs: &[Binding] = match section {
             Some(Section {
                 kind: SectionKind::Outputs(bs),
@@ -1685,16 +1001,12 @@ impl<'a> Lowerer<'a> {
             }) => bs,
             _ => &[],
         };
-        if bs.len() != m && !self.poisoned_inputs {
+        if bs.len() != m && !self.scope.poisoned_inputs {
             let span = section.map_or(self.ast.name.span(), |s| s.keyword);
             self.error(span, format!("{} output(s) for {m} input(s): the servo-constraints method needs as many outputs as inputs", bs.len()));
         }
-        let allowed = Allowed {
-            classes: &[Class::Coordinate, Class::State],
-            what: "an output (outputs are functions of the coordinates, z(y))",
-        };
         for b in bs {
-            if let Some(v) = self.checked(&b.value, &allowed) {
+            if let Some(v) = self.checked(&b.value, &validate::OUTPUT) {
                 self.outputs.push(Output {
                     name: b.name.to_string(),
                     expr: v,
@@ -1719,7 +1031,7 @@ mod tests {
                    inputs { F } kinetic_energy = m / 2 * l^2 * der(phi)^2; \
                    potential_energy = -m * g * l * cos(phi); generalized_forces { phi = F } \
                    outputs { z = l * sin(phi) } }";
-        let asts = crate::parser::parse_source(src).unwrap();
+        let asts = crate::front::parser::parse_source(src).unwrap();
         let lower_with = |limit: u64| {
             let mut l = Lowerer::new(&asts[0]);
             l.cas.set_work_limit(limit);

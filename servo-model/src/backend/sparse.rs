@@ -8,33 +8,18 @@
 
 use std::collections::BTreeSet;
 
-/// A sparse LU plan for an n×n pattern (indices of the permuted matrix C, where
-/// `C[a][b] = J[row_perm[a]][col_perm[b]]`).
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct SparsePlan {
-    /// Row of J for each row of C.
-    pub row_perm: Vec<u16>,
-    /// Column of J for each column of C.
-    pub col_perm: Vec<u16>,
-    /// CSR row starts of the filled pattern of C (n + 1 entries).
-    pub row_ptr: Vec<u32>,
-    /// Column indices, sorted within each row (L part, then the diagonal, then U).
-    pub cols: Vec<u16>,
-    /// Position of each row's diagonal entry in `cols`.
-    pub diag: Vec<u32>,
-    /// For each entry of the ∂F/∂w pattern (in its order), its position in `cols`.
-    pub dw_pos: Vec<u32>,
-    /// The same for ∂F/∂ẇ.
-    pub dwdot_pos: Vec<u32>,
-}
+use servo_runtime::OwnedPlan;
 
+/// The plan is the runtime's [`OwnedPlan`] (indices of the permuted matrix C, where
+/// `C[a][b] = J[row_perm[a]][col_perm[b]]`): what the tape holds and what generated code
+/// writes out as constants.
 /// Below this dimension the Newton matrix is factored densely (with partial pivoting): the
 /// dense LU is cheap there, and its pivoting is the more robust choice for the small,
 /// ill-conditioned high-index forms of the seed.
 pub const SPARSE_FROM: usize = 16;
 
 /// The plan the generated code and the tape use: [`plan`] from [`SPARSE_FROM`] unknowns on.
-pub fn plan_for(n: usize, dw: &[(u16, u16)], dwdot: &[(u16, u16)]) -> Option<SparsePlan> {
+pub fn plan_for(n: usize, dw: &[(u16, u16)], dwdot: &[(u16, u16)]) -> Option<OwnedPlan> {
     if n < SPARSE_FROM {
         None
     } else {
@@ -43,7 +28,7 @@ pub fn plan_for(n: usize, dw: &[(u16, u16)], dwdot: &[(u16, u16)]) -> Option<Spa
 }
 
 /// The plan, or `None` when the pattern is structurally singular (no perfect matching).
-pub fn plan(n: usize, dw: &[(u16, u16)], dwdot: &[(u16, u16)]) -> Option<SparsePlan> {
+pub fn plan(n: usize, dw: &[(u16, u16)], dwdot: &[(u16, u16)]) -> Option<OwnedPlan> {
     let mut rows: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); n];
     for &(r, c) in dw.iter().chain(dwdot) {
         rows[r as usize].insert(c as usize);
@@ -142,7 +127,7 @@ pub fn plan(n: usize, dw: &[(u16, u16)], dwdot: &[(u16, u16)]) -> Option<SparseP
             .expect("entry in the filled pattern");
         (lo + at) as u32
     };
-    Some(SparsePlan {
+    Some(OwnedPlan {
         dw_pos: dw.iter().map(place).collect(),
         dwdot_pos: dwdot.iter().map(place).collect(),
         row_perm,

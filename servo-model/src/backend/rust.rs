@@ -9,74 +9,57 @@
 
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
-use servo_cas::{Func, Op, Operand, Program};
+use servo_cas::{Op, Operand, Program};
+use servo_runtime::{FormulationKind, Realization};
 
-use crate::analysis::{Analysis, Realization, analyze};
-use crate::compiled::Compiled;
-use crate::formulation::{Formulation, Kind, available};
+use super::compiled::Compiled;
+use crate::analysis::Analysis;
 use crate::model::Model;
-
-/// Why code could not be emitted.
-#[derive(Debug, Clone, PartialEq)]
-pub struct EmitError(pub String);
-
-impl std::fmt::Display for EmitError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for EmitError {}
+use crate::pipeline::Artifacts;
 
 /// The items for one model: parameter struct, constants, analysis, and one type per
-/// available formulation. `source` is the model's text (kept as a constant).
-pub fn emit_model(model: &Model, source: &str) -> Result<TokenStream, EmitError> {
-    let mut model = model.clone();
-    let analysis = analyze(&model, &Default::default())
-        .map_err(|e| EmitError(format!("model `{}`: {e}", model.name)))?;
-    let (forms, _) = available(&mut model);
-    let name = format_ident!("{}", model.name);
+/// compiled formulation of `artifacts`. `source` is the model's text (kept as a constant).
+pub fn emit(model: &Model, artifacts: &Artifacts, source: &str) -> TokenStream {
+    let analysis = &artifacts.analysis;
+    let name = format_ident!("{}", model.name());
     let params: Vec<Ident> = model
-        .parameters
+        .parameters()
         .iter()
         .map(|p| format_ident!("{}", p.name))
         .collect();
     let defaults: Vec<Literal> = model
-        .parameters
-        .iter()
-        .map(|p| {
-            let v = model.cas.eval_constant(p.default).unwrap_or(f64::NAN);
-            Literal::f64_suffixed(v)
-        })
+        .parameter_numbers()
+        .into_iter()
+        .map(Literal::f64_suffixed)
         .collect();
     let param_docs: Vec<String> = model
-        .parameters
+        .parameters()
         .iter()
-        .map(|p| format!("`{}`, default `{}`.", p.name, model.cas.print(p.default)))
+        .map(|p| format!("`{}`, default `{}`.", p.name, model.cas().print(p.value)))
         .collect();
-    let coordinates = model.names(&model.coordinates);
-    let states = model.names(&model.states);
-    let inputs = model.names(&model.inputs);
-    let outputs: Vec<String> = model.outputs.iter().map(|o| o.name.clone()).collect();
-    let multipliers = model.constraints.len();
-    let mut doc = model.doc.join("\n");
+    let coordinates = model.names(model.coordinates());
+    let states = model.names(model.states());
+    let inputs = model.names(model.inputs());
+    let outputs = model.output_names();
+    let multipliers = model.multipliers().len();
+    let mut doc = model.doc().join("\n");
     doc.push_str("\n\n# Analysis at the default parameters\n\n```text\n");
-    doc.push_str(&crate::report::text_report(&analysis));
+    doc.push_str(&crate::report::text_report(analysis));
     doc.push_str("```\n");
-    let analysis_const = analysis_tokens(&analysis);
+    let analysis_const = analysis_tokens(analysis);
     let mut form_items = Vec::new();
     let mut constructors = Vec::new();
-    for f in &forms {
-        let (ty, ctor) = formulation_type(&mut model, f, &name, &params)?;
+    for c in &artifacts.compiled {
+        let (ty, ctor) = formulation_type(c, &name, &params);
         form_items.push(ty);
         constructors.push(ctor);
     }
-    let sizes = model.consts.iter().map(|(n, v)| {
+    let sizes = model.consts().iter().map(|(n, v)| {
         let id = format_ident!("{}", n.to_uppercase());
         let v = *v as usize;
         quote! { pub const #id: usize = #v; }
     });
-    Ok(quote! {
+    quote! {
         #[doc = #doc]
         #[derive(Debug, Clone, Copy, PartialEq)]
         #[allow(non_snake_case, non_camel_case_types)]
@@ -111,11 +94,13 @@ pub fn emit_model(model: &Model, source: &str) -> Result<TokenStream, EmitError>
         }
 
         #( #form_items )*
-    })
+    }
 }
 
 fn analysis_tokens(a: &Analysis) -> TokenStream {
-    let rows = a.p.iter().map(|r| quote! { &[#(#r),*] });
+    let rows = crate::report::p_entries(a)
+        .into_iter()
+        .map(|r| quote! { &[#(#r),*] });
     let p_rank = a.p_rank;
     let realization = match a.realization {
         Realization::Orthogonal => quote! { ::servo_runtime::Realization::Orthogonal },
@@ -149,57 +134,56 @@ fn analysis_tokens(a: &Analysis) -> TokenStream {
 
 /// The type of one formulation, and its constructor on the parameter struct.
 fn formulation_type(
-    model: &mut Model,
-    f: &Formulation,
+    c: &Compiled,
     model_name: &Ident,
     params: &[Ident],
-) -> Result<(TokenStream, TokenStream), EmitError> {
-    let suffix = match f.kind {
-        Kind::Original => "Original",
-        Kind::Projected => "Projected",
-        Kind::Substituted => "Substituted",
+) -> (TokenStream, TokenStream) {
+    let suffix = match c.kind {
+        FormulationKind::Original => "Original",
+        FormulationKind::Projected => "Projected",
+        FormulationKind::Substituted => "Substituted",
         // Not `Extended`: `MassOnCar` + `Extended` is the model `MassOnCarExtended`.
-        Kind::Extended => "Index1",
-        Kind::Forward => "Forward",
+        FormulationKind::Extended => "Index1",
+        FormulationKind::Forward => "Forward",
     };
     let ty = format_ident!("{}{}", model_name, suffix);
-    let ctor = format_ident!("{}", f.kind.as_str());
+    let ctor = format_ident!("{}", c.kind.as_str());
     let kind = format_ident!(
         "{}",
-        match f.kind {
-            Kind::Extended => "Extended",
+        match c.kind {
+            FormulationKind::Extended => "Extended",
             _ => suffix,
         }
     );
-    let n = f.dimension();
-    let k = f.known.len();
+    let n = c.dimension();
+    let k = c.known.len();
     let Compiled {
         invariants,
-        invariant_exprs,
+        invariant_text,
         residual,
         jacobian,
         dw_pattern,
         dwdot_pattern,
         ..
-    } = Compiled::new(model, f)?;
-    let sources = input_sources(model, f, params, invariant_exprs.len());
-    let m = invariant_exprs.len();
+    } = c;
+    let sources = input_sources(c, params);
+    let m = invariant_text.len();
     let invariant_sources: Vec<(Ident, TokenStream)> = sources[..params.len()]
         .iter()
         .zip(params)
         .map(|((id, _), p)| (id.clone(), quote! { params.#p }))
         .collect();
-    let invariants_body = render(&invariants, &invariant_sources, |i| {
+    let invariants_body = render(invariants, &invariant_sources, |i| {
         let i = Literal::usize_unsuffixed(i);
         quote! { out[#i] }
     });
     let invariants_doc = if m == 0 {
         "None: no subexpression of the bodies reads only parameters.".to_owned()
     } else {
-        let list: Vec<String> = invariant_exprs
+        let list: Vec<String> = invariant_text
             .iter()
             .enumerate()
-            .map(|(i, e)| format!("{i}. `{}`", model.cas.print(*e)))
+            .map(|(i, e)| format!("{i}. `{e}`"))
             .collect();
         format!(
             "The subexpressions of the bodies that read only parameters, evaluated once \
@@ -207,7 +191,7 @@ fn formulation_type(
             list.join("\n")
         )
     };
-    let residual_body = render(&residual, &sources, |i| {
+    let residual_body = render(residual, &sources, |i| {
         let i = Literal::usize_unsuffixed(i);
         quote! { f[#i] }
     });
@@ -221,8 +205,8 @@ fn formulation_type(
             quote! { #[inline] }
         }
     };
-    let (inline_res, inline_jac) = (inline(&residual), inline(&jacobian));
-    let values_body = render(&jacobian, &sources, |i| {
+    let (inline_res, inline_jac) = (inline(residual), inline(jacobian));
+    let values_body = render(jacobian, &sources, |i| {
         if i < ndw {
             let at = Literal::usize_unsuffixed(i);
             quote! { dwv[#at] }
@@ -231,7 +215,7 @@ fn formulation_type(
             quote! { dwdv[#at] }
         }
     });
-    let plan_tokens = match crate::sparse::plan_for(n, &dw_pattern, &dwdot_pattern) {
+    let plan_tokens = match &c.plan {
         Some(p) => {
             let (rp, cp, ptr, cols, diag, dwp, dwdp) = (
                 &p.row_perm,
@@ -274,7 +258,7 @@ fn formulation_type(
         }
         None => quote! { ::core::option::Option::None },
     };
-    let jac_body = render(&jacobian, &sources, |i| {
+    let jac_body = render(jacobian, &sources, |i| {
         if i < ndw {
             let (r, c) = dw_pattern[i];
             let at = Literal::usize_unsuffixed(r as usize * n + c as usize);
@@ -285,42 +269,34 @@ fn formulation_type(
             quote! { dwdot[#at] }
         }
     });
-    let unknown_names: Vec<String> = f
-        .unknowns
-        .iter()
-        .map(|s| model.cas.symbol_name(*s).to_owned())
-        .collect();
-    let known_names: Vec<String> = f
-        .known
-        .iter()
-        .map(|s| model.cas.symbol_name(*s).to_owned())
-        .collect();
-    let differential = &f.differential;
-    let orders = &f.reference_orders;
-    let constant = f.constant_jacobian;
+    let unknown_names = &c.unknowns;
+    let known_names = &c.known;
+    let differential = &c.differential;
+    let orders = &c.reference_orders;
+    let constant = c.constant_jacobian;
     let dw_rows = dw_pattern.iter().map(|(r, c)| quote! { (#r, #c) });
     let dwdot_rows = dwdot_pattern.iter().map(|(r, c)| quote! { (#r, #c) });
     let ndwdot = dwdot_pattern.len();
     let doc = format!(
         "`{}` in the {} formulation: N = {n} unknowns `[{}]`, known signals `[{}]`. \
          Implements `servo_runtime::Dae`.",
-        model.name,
-        f.kind.as_str(),
+        c.model,
+        c.kind.as_str(),
         unknown_names.join(", "),
         known_names.join(", ")
     );
     // The extended form is derived at the default parameter values (its structure depends
     // on them, `crate::extended`), so it exists for those values only.
-    let fixed = f.kind == Kind::Extended;
+    let fixed = c.kind == FormulationKind::Extended;
     let ctor_doc = if fixed {
         format!(
             "The {} formulation, derived at the default parameter values (which derivatives \
              are hidden constraints depends on them): `None` for any other values. For \
              others, use the run-time tape (`servo solve --param`).",
-            f.kind.as_str()
+            c.kind.as_str()
         )
     } else {
-        format!("The {} formulation with these parameters.", f.kind.as_str())
+        format!("The {} formulation with these parameters.", c.kind.as_str())
     };
     let parameter_api = if fixed {
         quote! {
@@ -462,19 +438,14 @@ fn formulation_type(
             pub fn #ctor(self) -> #ty { #ty::new(self) }
         }
     };
-    Ok((item, constructor))
+    (item, constructor)
 }
 
 /// How each program input is read, and the local it is bound to: parameters from
 /// `self.params` (`p_m1`), the invariants from `self.invariants` (`inv0`), then `t` (`time`), `w[i]` (`w_x1`), `wdot[i]` (`dot_x1`), `k[i]`
 /// (`k_z_d`). Names are the model's, made identifiers (`der(x[1])` → `der_x_1`), so the
 /// generated code reads like the equations.
-fn input_sources(
-    model: &Model,
-    f: &Formulation,
-    params: &[Ident],
-    invariants: usize,
-) -> Vec<(Ident, TokenStream)> {
+fn input_sources(c: &Compiled, params: &[Ident]) -> Vec<(Ident, TokenStream)> {
     let mut taken = std::collections::HashSet::new();
     let mut fresh = |prefix: &str, name: &str| -> Ident {
         let mut base = format!("{prefix}{}", sanitize(name));
@@ -487,7 +458,7 @@ fn input_sources(
         .iter()
         .map(|p| (fresh("p_", &p.to_string()), quote! { self.params.#p }))
         .collect();
-    for i in 0..invariants {
+    for i in 0..c.invariant_count() {
         let at = Literal::usize_unsuffixed(i);
         out.push((
             fresh("inv", &i.to_string()),
@@ -495,20 +466,17 @@ fn input_sources(
         ));
     }
     out.push((fresh("", "time"), quote! { t }));
-    for (i, s) in f.unknowns.iter().enumerate() {
+    for (i, s) in c.unknowns.iter().enumerate() {
         let at = Literal::usize_unsuffixed(i);
-        out.push((fresh("w_", model.cas.symbol_name(*s)), quote! { w[#at] }));
+        out.push((fresh("w_", s), quote! { w[#at] }));
     }
-    for (i, s) in f.unknowns.iter().enumerate() {
+    for (i, s) in c.unknowns.iter().enumerate() {
         let at = Literal::usize_unsuffixed(i);
-        out.push((
-            fresh("dot_", model.cas.symbol_name(*s)),
-            quote! { wdot[#at] },
-        ));
+        out.push((fresh("dot_", s), quote! { wdot[#at] }));
     }
-    for (i, s) in f.known.iter().enumerate() {
+    for (i, s) in c.known.iter().enumerate() {
         let at = Literal::usize_unsuffixed(i);
-        let name = model.cas.symbol_name(*s).replace('\'', "1");
+        let name = s.replace('\'', "1");
         out.push((fresh("k_", &name), quote! { k[#at] }));
     }
     out
@@ -651,27 +619,14 @@ fn op_tokens(op: &Op, names: &[Ident]) -> TokenStream {
             math("powf", quote! { #x, #y })
         }
         Op::Sqrt(x) => math("sqrt", operand(x)),
-        Op::Func(f, x) => {
-            let name = match f {
-                Func::Sin => "sin",
-                Func::Cos => "cos",
-                Func::Tan => "tan",
-                Func::Exp => "exp",
-                Func::Ln => "ln",
-                Func::Abs => "abs",
-            };
-            math(name, operand(x))
-        }
+        // The runtime's `math` functions carry servo-cas's names.
+        Op::Func(f, x) => math(f.name(), operand(x)),
     }
 }
 
-/// The code for every model of a `.servo` source, formatted (`servo codegen`).
-pub fn codegen_source(src: &str, models: &[Model]) -> Result<String, EmitError> {
-    let mut items = TokenStream::new();
-    for m in models {
-        items.extend(emit_model(m, src)?);
-    }
+/// `items` formatted by prettyplease, as `servo codegen` prints them.
+pub fn format(items: TokenStream) -> Result<String, String> {
     let file: syn::File =
-        syn::parse2(items).map_err(|e| EmitError(format!("generated code does not parse: {e}")))?;
+        syn::parse2(items).map_err(|e| format!("generated code does not parse: {e}"))?;
     Ok(prettyplease::unparse(&file))
 }

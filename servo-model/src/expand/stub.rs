@@ -9,7 +9,7 @@
 use proc_macro2::{Ident, TokenStream, TokenTree};
 use quote::{format_ident, quote};
 
-use crate::ast::{ModelAst, SectionKind};
+use crate::front::ast::{ModelAst, SectionKind};
 
 /// The stand-ins for `model`'s name and parameters (as far as they parsed).
 pub fn for_ast(model: &ModelAst, name: Option<&str>) -> TokenStream {
