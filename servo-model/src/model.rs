@@ -311,12 +311,13 @@ impl Model {
                     known: m.parameters.iter().map(|p| p.name.clone()).collect(),
                 });
             };
-            let value = crate::front::constant_value(&mut m.cas, text).map_err(|message| {
-                ParameterError::Value {
-                    name: name.to_owned(),
-                    message,
-                }
-            })?;
+            let value =
+                crate::front::constant::constant_value(&mut m.cas, text).map_err(|message| {
+                    ParameterError::Value {
+                        name: name.to_owned(),
+                        message,
+                    }
+                })?;
             if !m.cas.eval_constant(value).is_some_and(f64::is_finite) {
                 return Err(ParameterError::Value {
                     name: name.to_owned(),

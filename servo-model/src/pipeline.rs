@@ -104,7 +104,12 @@ pub fn artifacts(model: &Model) -> Result<Artifacts, PipelineError> {
 /// kept as a constant in the generated code.
 pub fn emit(model: &Model, source: &str) -> Result<TokenStream, PipelineError> {
     let artifacts = artifacts(model)?;
-    Ok(crate::backend::rust::emit(model, &artifacts, source))
+    Ok(crate::backend::rust::emit(
+        model,
+        &artifacts.analysis,
+        &artifacts.compiled,
+        source,
+    ))
 }
 
 /// The code for every model of a `.servo` source, formatted (`servo codegen`).

@@ -314,7 +314,7 @@ pub fn text_report(a: &Analysis) -> String {
         };
         let _ = writeln!(out, "  minimum phase      {mp}");
     }
-    let nmp = NonMinimumPhase::of(a);
+    let nmp = a.non_minimum_phase();
     if let Some(g) = &a.transfer_function {
         let _ = writeln!(out, "  G(s)               {}", transfer_function(g));
     }

@@ -3,13 +3,10 @@
 //! steps, so the history has the accuracy of the method), Radau IIA with 2 and 3 stages,
 //! and consistent initial values by the static equilibrium (Sect. 3.3).
 //!
-//! **Newton's convergence test.** An absolute residual test alone can accept the initial
-//! guess without any update, and index-5 forms amplify that O(tol) error by about 1/Δt⁴. So
-//! every step makes at least one Newton update, and an iterate is accepted when either
-//! - the scaled update is small: `max_i |Δw_i| / (tol · (1 + |w_i|)) ≤ 1`, or
-//! - the scaled residual is small: `max_i |F_i| / (tol · (1 + Σ_j |J_ij| (1 + |w_j|))) ≤ 1`,
-//!   i.e. F is no larger than what a relative perturbation `tol` of w would produce (a
-//!   backward-error test, which is insensitive to how the rows are scaled).
+//! Every method's step and the consistent initialization solve their nonlinear system with
+//! the one Newton iteration of [`crate::newton`] (its acceptance test is documented there);
+//! this module sets the systems up: [`OneStage`] for implicit Euler and BDF, [`Stages`] for
+//! Radau IIA, [`Equilibrium`] for the initial values.
 //!
 //! **No allocation, no panic.** All buffers are borrowed from the caller ([`Buffers`]), so
 //! generated models run from stack arrays; failures are [`SolveError`] values naming the step,
@@ -20,6 +17,7 @@
 
 use crate::dae::Dae;
 use crate::linalg::{Singular, lu_factor, lu_solve, sparse_lu_factor, sparse_lu_solve};
+use crate::newton::{self, Limits, System, max_abs, nan_max};
 
 /// Which fixed-step method.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -280,22 +278,6 @@ fn split<'b>(real: &'b mut [f64], n: usize, kn: usize) -> Work<'b> {
     }
 }
 
-/// `max |v_i|`, NaN if any entry is NaN (`f64::max` would drop it, and a NaN residual
-/// would then pass the convergence test).
-fn max_abs(v: &[f64]) -> f64 {
-    v.iter().fold(0.0f64, |m, x| nan_max(m, x.abs()))
-}
-
-/// `a.max(b)`, but NaN if either is NaN.
-#[inline]
-fn nan_max(a: f64, b: f64) -> f64 {
-    if a.is_nan() || b.is_nan() {
-        f64::NAN
-    } else {
-        a.max(b)
-    }
-}
-
 impl<'a, D: Dae> Integrator<'a, D> {
     /// Start at `t0` with the state `w0` (use [`consistent_initial_values`] for it).
     pub fn new(
@@ -475,14 +457,10 @@ impl<'a, D: Dae> Integrator<'a, D> {
         let step = self.steps + 1;
         let t = self.t + dt;
         let alpha = &BDF[order - 1];
-        let tol = self.options.tolerance;
         let constant = self.dae.jacobian_is_constant();
         let stored = self
             .factored
             .filter(|(h, a0, _)| *h == dt && *a0 == alpha[0]);
-        let reuse = constant && stored.is_some();
-        let mut sparse = stored.is_some_and(|(_, _, sp)| sp);
-        let scale = alpha[0] / dt;
         let wk = split(self.real, n, kn);
         let kvec = &mut wk.known[..kn];
         known(t, kvec);
@@ -507,94 +485,37 @@ impl<'a, D: Dae> Integrator<'a, D> {
         let (dw, dwdot) = (&mut wk.dw[..n * n], &mut wk.dwdot[..n * n]);
         let (jac, lu_vals) = wk.jac.split_at_mut(n * n);
         self.dae.residual(t, trial, wdot, kvec, f);
-        let mut stats = StepStats::default();
-        loop {
-            let fresh = !reuse && (stats.iterations == 0 || !constant);
-            if fresh {
-                sparse = false;
-                if self.dae.sparse_plan().is_some()
-                    && self.dae.jacobian_values(t, trial, wdot, kvec, dw, dwdot)
-                    && let Some(plan) = self.dae.sparse_plan()
-                {
-                    let vals = &mut lu_vals[..plan.nnz()];
-                    vals.iter_mut().for_each(|x| *x = 0.0);
-                    for (e, p) in plan.dw_pos.iter().enumerate() {
-                        vals[*p as usize] += dw[e];
-                    }
-                    for (e, p) in plan.dwdot_pos.iter().enumerate() {
-                        vals[*p as usize] += scale * dwdot[e];
-                    }
-                    // A small pivot under the static order: fall back to dense LU.
-                    sparse = sparse_lu_factor(&plan, vals).is_ok();
-                }
-                if !sparse {
-                    self.dae.jacobians(t, trial, wdot, kvec, dw, dwdot);
-                    for i in 0..n * n {
-                        jac[i] = dw[i] + scale * dwdot[i];
-                    }
-                    if let Err(e) = lu_factor(jac, n, self.pivots) {
-                        self.factored = None;
-                        return Err(singular(e, step, t));
-                    }
-                }
-                self.factored = if constant {
-                    Some((dt, alpha[0], sparse))
-                } else {
-                    None
-                };
-                self.last_sparse = sparse;
-            }
-            for i in 0..n {
-                dx[i] = -f[i];
-            }
-            match (sparse, self.dae.sparse_plan()) {
-                (true, Some(plan)) => sparse_lu_solve(&plan, &lu_vals[..plan.nnz()], dx, work),
-                _ => lu_solve(jac, n, self.pivots, dx),
-            }
-            let mut scaled_update: f64 = 0.0;
-            for i in 0..n {
-                trial[i] += dx[i];
-                wdot[i] = (alpha[0] * trial[i] + beta[i]) / dt;
-                scaled_update =
-                    nan_max(scaled_update, dx[i].abs() / (tol * (1.0 + trial[i].abs())));
-            }
-            stats.iterations += 1;
-            self.dae.residual(t, trial, wdot, kvec, f);
-            let residual_norm = max_abs(f);
-            if !residual_norm.is_finite() || !scaled_update.is_finite() {
-                return Err(SolveError::NonFinite { step, t });
-            }
-            stats.residual_norm = residual_norm;
-            stats.scaled_update = scaled_update;
-            let converged = scaled_update <= 1.0 || {
-                if sparse {
-                    // Row sums of |J| (1 + |w|) from the pattern values.
-                    row_sums.iter_mut().for_each(|x| *x = 0.0);
-                    let sp = self.dae.sparsity();
-                    for (e, (r, c)) in sp.dw.iter().enumerate() {
-                        row_sums[*r as usize] += dw[e].abs() * (1.0 + trial[*c as usize].abs());
-                    }
-                    for (e, (r, c)) in sp.dwdot.iter().enumerate() {
-                        row_sums[*r as usize] +=
-                            (scale * dwdot[e]).abs() * (1.0 + trial[*c as usize].abs());
-                    }
-                    (0..n).all(|r| f[r].abs() <= tol * (1.0 + row_sums[r]))
-                } else {
-                    backward_ok(f, dw, dwdot, scale, trial, n, tol)
-                }
-            };
-            if self.method == Method::LinearImplicitEuler || converged {
-                return Ok(stats);
-            }
-            if stats.iterations >= self.options.max_iterations {
-                return Err(SolveError::NoConvergence {
-                    step,
-                    t,
-                    iterations: stats.iterations,
-                    residual_norm,
-                });
-            }
-        }
+        let mut system = OneStage {
+            dae: &mut self.dae,
+            t,
+            dt,
+            alpha0: alpha[0],
+            scale: alpha[0] / dt,
+            constant,
+            reuse: constant && stored.is_some(),
+            sparse: stored.is_some_and(|(_, _, sp)| sp),
+            known: kvec,
+            trial,
+            wdot,
+            beta,
+            f,
+            dx,
+            work,
+            row_sums,
+            dw,
+            dwdot,
+            jac,
+            lu_vals,
+            pivots: self.pivots,
+            factored: &mut self.factored,
+            last_sparse: &mut self.last_sparse,
+        };
+        let limits = Limits {
+            max_iterations: self.options.max_iterations,
+            tolerance: self.options.tolerance,
+            single: self.method == Method::LinearImplicitEuler,
+        };
+        newton::solve(&mut system, limits, step, t)
     }
 
     /// One s-stage Radau IIA step: unknown stage derivatives K_i with
@@ -610,164 +531,377 @@ impl<'a, D: Dae> Integrator<'a, D> {
         let step = self.steps + 1;
         let t_end = self.t + dt;
         let (c, a) = radau(s);
-        let tol = self.options.tolerance;
-        let m = s * n;
         let wk = split(self.real, n, kn);
         for i in 0..s {
             known(self.t + c[i] * dt, &mut wk.known[i * kn..(i + 1) * kn]);
         }
         // Start from K = 0 (the state held), stage values W_i = w.
-        for v in wk.kdot[..m].iter_mut() {
+        for v in wk.kdot[..s * n].iter_mut() {
             *v = 0.0;
         }
-        let stage_values = |w: &[f64], kdot: &[f64], out: &mut [f64]| {
-            for i in 0..s {
-                for q in 0..n {
-                    let mut x = w[q];
-                    for j in 0..s {
-                        x += dt * a[i][j] * kdot[j * n + q];
-                    }
-                    out[i * n + q] = x;
-                }
-            }
+        let mut system = Stages {
+            dae: &mut self.dae,
+            t: self.t,
+            dt,
+            s,
+            n,
+            kn,
+            c,
+            a,
+            w: wk.w,
+            stage: wk.stage,
+            kdot: wk.kdot,
+            known: wk.known,
+            g: wk.g,
+            dx: wk.dx,
+            dw: wk.dw,
+            dwdot: wk.dwdot,
+            jac: wk.jac,
+            pivots: self.pivots,
         };
-        stage_values(wk.w, wk.kdot, wk.stage);
-        let mut stats = StepStats::default();
-        let residuals = |dae: &mut D, stage: &[f64], kdot: &[f64], known: &[f64], g: &mut [f64]| {
-            for i in 0..s {
-                dae.residual(
-                    self.t + c[i] * dt,
-                    &stage[i * n..(i + 1) * n],
-                    &kdot[i * n..(i + 1) * n],
-                    &known[i * kn..(i + 1) * kn],
-                    &mut g[i * n..(i + 1) * n],
-                );
-            }
+        system.stage_values();
+        system.residuals();
+        let limits = Limits {
+            max_iterations: self.options.max_iterations,
+            tolerance: self.options.tolerance,
+            single: false,
         };
-        residuals(&mut self.dae, wk.stage, wk.kdot, wk.known, wk.g);
-        loop {
-            // The stage system's Jacobian: block (i, j) = h a_ij ∂F/∂w(i) + δ_ij ∂F/∂ẇ(i).
-            for i in 0..s {
-                let (dwi, dwdi) = (
-                    &mut wk.dw[i * n * n..(i + 1) * n * n],
-                    &mut wk.dwdot[i * n * n..(i + 1) * n * n],
-                );
-                self.dae.jacobians(
-                    self.t + c[i] * dt,
-                    &wk.stage[i * n..(i + 1) * n],
-                    &wk.kdot[i * n..(i + 1) * n],
-                    &wk.known[i * kn..(i + 1) * kn],
-                    dwi,
-                    dwdi,
-                );
-                for j in 0..s {
-                    for r in 0..n {
-                        for q in 0..n {
-                            let mut v = dt * a[i][j] * dwi[r * n + q];
-                            if i == j {
-                                v += dwdi[r * n + q];
-                            }
-                            wk.jac[(i * n + r) * m + j * n + q] = v;
-                        }
-                    }
-                }
-            }
-            if let Err(e) = lu_factor(&mut wk.jac[..m * m], m, self.pivots) {
-                return Err(singular(e, step, t_end));
-            }
-            for i in 0..m {
-                wk.dx[i] = -wk.g[i];
-            }
-            lu_solve(&wk.jac[..m * m], m, self.pivots, &mut wk.dx[..m]);
-            for i in 0..m {
-                wk.kdot[i] += wk.dx[i];
-            }
-            stage_values(wk.w, wk.kdot, wk.stage);
-            // The update of the stage values, h Σ a_ij ΔK_j, scaled like a state update.
-            let mut scaled_update: f64 = 0.0;
-            for i in 0..s {
-                for q in 0..n {
-                    let mut d = 0.0;
-                    for j in 0..s {
-                        d += dt * a[i][j] * wk.dx[j * n + q];
-                    }
-                    let x = wk.stage[i * n + q];
-                    scaled_update = nan_max(scaled_update, d.abs() / (tol * (1.0 + x.abs())));
-                }
-            }
-            stats.iterations += 1;
-            residuals(&mut self.dae, wk.stage, wk.kdot, wk.known, wk.g);
-            let residual_norm = max_abs(&wk.g[..m]);
-            if !residual_norm.is_finite() || !scaled_update.is_finite() {
-                return Err(SolveError::NonFinite { step, t: t_end });
-            }
-            stats.residual_norm = residual_norm;
-            stats.scaled_update = scaled_update;
-            // The backward-error test per stage, with that stage's Jacobian rows of the
-            // stage system (block row i of `jac` was overwritten by the LU, so use dw, dwdot
-            // with the diagonal block's weights).
-            let backward = (0..s).all(|i| {
-                (0..n).all(|r| {
-                    let mut row = 0.0;
-                    for j in 0..s {
-                        for q in 0..n {
-                            let mut v = dt * a[i][j] * wk.dw[i * n * n + r * n + q];
-                            if i == j {
-                                v += wk.dwdot[i * n * n + r * n + q];
-                            }
-                            row += v.abs() * (1.0 + wk.stage[j * n + q].abs());
-                        }
-                    }
-                    wk.g[i * n + r].abs() <= tol * (1.0 + row)
-                })
-            });
-            if scaled_update <= 1.0 || backward {
-                break;
-            }
-            if stats.iterations >= self.options.max_iterations {
-                return Err(SolveError::NoConvergence {
-                    step,
-                    t: t_end,
-                    iterations: stats.iterations,
-                    residual_norm,
-                });
-            }
-        }
+        let stats = newton::solve(&mut system, limits, step, t_end)?;
         // Stiffly accurate: the new state is the last stage value.
         wk.stage.copy_within((s - 1) * n..s * n, 0);
         Ok(stats)
     }
 }
 
-fn singular(e: Singular, step: usize, t: f64) -> SolveError {
-    match e {
-        Singular::Pivot { column, .. } => SolveError::Singular { step, t, column },
-        Singular::NonFinite => SolveError::NonFinite { step, t },
+/// The system of one implicit-Euler or BDF step, `F(t, w, (α₀ w + β)/Δt, k) = 0` in w, with
+/// the Newton matrix `∂F/∂w + (α₀/Δt) ∂F/∂ẇ` factored densely or along the model's sparse
+/// plan, and kept across steps when the Jacobians are constant.
+struct OneStage<'s, D: Dae> {
+    dae: &'s mut D,
+    t: f64,
+    dt: f64,
+    alpha0: f64,
+    /// α₀/Δt.
+    scale: f64,
+    /// The Jacobians do not depend on the iterate.
+    constant: bool,
+    /// The stored factorization is this step's (constant Jacobians, same Δt and α₀).
+    reuse: bool,
+    /// The current factorization is the sparse one.
+    sparse: bool,
+    known: &'s [f64],
+    trial: &'s mut [f64],
+    wdot: &'s mut [f64],
+    beta: &'s [f64],
+    f: &'s mut [f64],
+    dx: &'s mut [f64],
+    work: &'s mut [f64],
+    row_sums: &'s mut [f64],
+    dw: &'s mut [f64],
+    dwdot: &'s mut [f64],
+    jac: &'s mut [f64],
+    lu_vals: &'s mut [f64],
+    pivots: &'s mut [usize],
+    factored: &'s mut Option<(f64, f64, bool)>,
+    last_sparse: &'s mut bool,
+}
+
+impl<D: Dae> System for OneStage<'_, D> {
+    fn factor(&mut self, first: bool) -> Result<(), Singular> {
+        // Formed at the first iterate, then at every iterate unless the Jacobians are
+        // constant; not at all when this step's factors are stored.
+        if self.reuse || (!first && self.constant) {
+            return Ok(());
+        }
+        let n = self.trial.len();
+        let (t, scale) = (self.t, self.scale);
+        self.sparse = false;
+        if self.dae.sparse_plan().is_some()
+            && self
+                .dae
+                .jacobian_values(t, self.trial, self.wdot, self.known, self.dw, self.dwdot)
+            && let Some(plan) = self.dae.sparse_plan()
+        {
+            let vals = &mut self.lu_vals[..plan.nnz()];
+            vals.iter_mut().for_each(|x| *x = 0.0);
+            for (e, p) in plan.dw_pos.iter().enumerate() {
+                vals[*p as usize] += self.dw[e];
+            }
+            for (e, p) in plan.dwdot_pos.iter().enumerate() {
+                vals[*p as usize] += scale * self.dwdot[e];
+            }
+            // A small pivot under the static order: fall back to dense LU.
+            self.sparse = sparse_lu_factor(&plan, vals).is_ok();
+        }
+        if !self.sparse {
+            self.dae
+                .jacobians(t, self.trial, self.wdot, self.known, self.dw, self.dwdot);
+            for i in 0..n * n {
+                self.jac[i] = self.dw[i] + scale * self.dwdot[i];
+            }
+            if let Err(e) = lu_factor(self.jac, n, self.pivots) {
+                *self.factored = None;
+                return Err(e);
+            }
+        }
+        *self.factored = if self.constant {
+            Some((self.dt, self.alpha0, self.sparse))
+        } else {
+            None
+        };
+        *self.last_sparse = self.sparse;
+        Ok(())
+    }
+
+    fn update(&mut self, tol: f64) -> f64 {
+        let n = self.trial.len();
+        for i in 0..n {
+            self.dx[i] = -self.f[i];
+        }
+        match (self.sparse, self.dae.sparse_plan()) {
+            (true, Some(plan)) => {
+                sparse_lu_solve(&plan, &self.lu_vals[..plan.nnz()], self.dx, self.work)
+            }
+            _ => lu_solve(self.jac, n, self.pivots, self.dx),
+        }
+        let mut scaled_update: f64 = 0.0;
+        for i in 0..n {
+            self.trial[i] += self.dx[i];
+            self.wdot[i] = (self.alpha0 * self.trial[i] + self.beta[i]) / self.dt;
+            scaled_update = nan_max(
+                scaled_update,
+                self.dx[i].abs() / (tol * (1.0 + self.trial[i].abs())),
+            );
+        }
+        self.dae
+            .residual(self.t, self.trial, self.wdot, self.known, self.f);
+        scaled_update
+    }
+
+    fn residual_norm(&self) -> f64 {
+        max_abs(self.f)
+    }
+
+    fn backward_ok(&mut self, tol: f64) -> bool {
+        if !self.sparse {
+            return newton::backward_ok_dense(
+                self.f,
+                self.dw,
+                Some((self.dwdot, self.scale)),
+                self.trial,
+                tol,
+            );
+        }
+        // Row sums of |J| (1 + |w|) from the pattern values.
+        let n = self.trial.len();
+        let row_sums = &mut *self.row_sums;
+        row_sums.iter_mut().for_each(|x| *x = 0.0);
+        let sp = self.dae.sparsity();
+        for (e, (r, c)) in sp.dw.iter().enumerate() {
+            row_sums[*r as usize] += self.dw[e].abs() * (1.0 + self.trial[*c as usize].abs());
+        }
+        for (e, (r, c)) in sp.dwdot.iter().enumerate() {
+            row_sums[*r as usize] +=
+                (self.scale * self.dwdot[e]).abs() * (1.0 + self.trial[*c as usize].abs());
+        }
+        (0..n).all(|r| self.f[r].abs() <= tol * (1.0 + row_sums[r]))
     }
 }
 
-/// The backward-error residual test: `|F_r| ≤ tol (1 + Σ_c |J_rc| (1 + |w_c|))` for every row,
-/// with `J = ∂F/∂w + scale ∂F/∂ẇ`.
-fn backward_ok(
-    f: &[f64],
-    dw: &[f64],
-    dwdot: &[f64],
-    scale: f64,
-    w: &[f64],
+/// The stage system of one s-stage Radau IIA step, in the stage derivatives K:
+/// `F(t + c_i h, w + h Σ_j a_ij K_j, K_i) = 0`, with the full stage Jacobian (block (i, j) =
+/// h a_ij ∂F/∂w(i) + δ_ij ∂F/∂ẇ(i)) formed and factored every iteration.
+struct Stages<'s, D: Dae> {
+    dae: &'s mut D,
+    /// The step's start time.
+    t: f64,
+    dt: f64,
+    s: usize,
     n: usize,
-    tol: f64,
-) -> bool {
-    (0..n).all(|r| {
-        let row: f64 = (0..n)
-            .map(|c| (dw[r * n + c] + scale * dwdot[r * n + c]).abs() * (1.0 + w[c].abs()))
-            .sum();
-        f[r].abs() <= tol * (1.0 + row)
-    })
+    kn: usize,
+    c: [f64; 3],
+    a: [[f64; 3]; 3],
+    w: &'s [f64],
+    stage: &'s mut [f64],
+    kdot: &'s mut [f64],
+    known: &'s [f64],
+    g: &'s mut [f64],
+    dx: &'s mut [f64],
+    dw: &'s mut [f64],
+    dwdot: &'s mut [f64],
+    jac: &'s mut [f64],
+    pivots: &'s mut [usize],
+}
+
+impl<D: Dae> Stages<'_, D> {
+    /// The stage values `W_i = w + h Σ_j a_ij K_j`.
+    fn stage_values(&mut self) {
+        let (s, n) = (self.s, self.n);
+        for i in 0..s {
+            for q in 0..n {
+                let mut x = self.w[q];
+                for j in 0..s {
+                    x += self.dt * self.a[i][j] * self.kdot[j * n + q];
+                }
+                self.stage[i * n + q] = x;
+            }
+        }
+    }
+
+    /// The residuals of every stage into `g`.
+    fn residuals(&mut self) {
+        let (n, kn) = (self.n, self.kn);
+        for i in 0..self.s {
+            self.dae.residual(
+                self.t + self.c[i] * self.dt,
+                &self.stage[i * n..(i + 1) * n],
+                &self.kdot[i * n..(i + 1) * n],
+                &self.known[i * kn..(i + 1) * kn],
+                &mut self.g[i * n..(i + 1) * n],
+            );
+        }
+    }
+}
+
+impl<D: Dae> System for Stages<'_, D> {
+    fn factor(&mut self, _first: bool) -> Result<(), Singular> {
+        let (s, n, kn, dt) = (self.s, self.n, self.kn, self.dt);
+        let m = s * n;
+        for i in 0..s {
+            let (dwi, dwdi) = (
+                &mut self.dw[i * n * n..(i + 1) * n * n],
+                &mut self.dwdot[i * n * n..(i + 1) * n * n],
+            );
+            self.dae.jacobians(
+                self.t + self.c[i] * dt,
+                &self.stage[i * n..(i + 1) * n],
+                &self.kdot[i * n..(i + 1) * n],
+                &self.known[i * kn..(i + 1) * kn],
+                dwi,
+                dwdi,
+            );
+            for j in 0..s {
+                for r in 0..n {
+                    for q in 0..n {
+                        let mut v = dt * self.a[i][j] * dwi[r * n + q];
+                        if i == j {
+                            v += dwdi[r * n + q];
+                        }
+                        self.jac[(i * n + r) * m + j * n + q] = v;
+                    }
+                }
+            }
+        }
+        lu_factor(&mut self.jac[..m * m], m, self.pivots)
+    }
+
+    fn update(&mut self, tol: f64) -> f64 {
+        let (s, n) = (self.s, self.n);
+        let m = s * n;
+        for i in 0..m {
+            self.dx[i] = -self.g[i];
+        }
+        lu_solve(&self.jac[..m * m], m, self.pivots, &mut self.dx[..m]);
+        for i in 0..m {
+            self.kdot[i] += self.dx[i];
+        }
+        self.stage_values();
+        // The update of the stage values, h Σ a_ij ΔK_j, scaled like a state update.
+        let mut scaled_update: f64 = 0.0;
+        for i in 0..s {
+            for q in 0..n {
+                let mut d = 0.0;
+                for j in 0..s {
+                    d += self.dt * self.a[i][j] * self.dx[j * n + q];
+                }
+                let x = self.stage[i * n + q];
+                scaled_update = nan_max(scaled_update, d.abs() / (tol * (1.0 + x.abs())));
+            }
+        }
+        self.residuals();
+        scaled_update
+    }
+
+    fn residual_norm(&self) -> f64 {
+        max_abs(&self.g[..self.s * self.n])
+    }
+
+    /// Per stage, with that stage's rows of the stage system (the LU overwrote `jac`, so
+    /// they are formed again from `dw`, `dwdot`).
+    fn backward_ok(&mut self, tol: f64) -> bool {
+        let (s, n, dt) = (self.s, self.n, self.dt);
+        (0..s).all(|i| {
+            (0..n).all(|r| {
+                let mut row = 0.0;
+                for j in 0..s {
+                    for q in 0..n {
+                        let mut v = dt * self.a[i][j] * self.dw[i * n * n + r * n + q];
+                        if i == j {
+                            v += self.dwdot[i * n * n + r * n + q];
+                        }
+                        row += v.abs() * (1.0 + self.stage[j * n + q].abs());
+                    }
+                }
+                self.g[i * n + r].abs() <= tol * (1.0 + row)
+            })
+        })
+    }
+}
+
+/// The static equilibrium `F(t0, w, 0, k0) = 0` in w (seed Sect. 3.3), with the Newton
+/// matrix ∂F/∂w.
+struct Equilibrium<'s, D: Dae> {
+    dae: &'s mut D,
+    t0: f64,
+    known: &'s [f64],
+    w: &'s mut [f64],
+    zero: &'s [f64],
+    f: &'s mut [f64],
+    dx: &'s mut [f64],
+    dw: &'s mut [f64],
+    dwdot: &'s mut [f64],
+    lu: &'s mut [f64],
+    pivots: &'s mut [usize],
+}
+
+impl<D: Dae> System for Equilibrium<'_, D> {
+    fn factor(&mut self, _first: bool) -> Result<(), Singular> {
+        let n = self.w.len();
+        self.dae
+            .jacobians(self.t0, self.w, self.zero, self.known, self.dw, self.dwdot);
+        self.lu.copy_from_slice(self.dw);
+        lu_factor(self.lu, n, self.pivots)
+    }
+
+    fn update(&mut self, tol: f64) -> f64 {
+        let n = self.w.len();
+        for i in 0..n {
+            self.dx[i] = -self.f[i];
+        }
+        lu_solve(self.lu, n, self.pivots, self.dx);
+        let mut scaled: f64 = 0.0;
+        for i in 0..n {
+            self.w[i] += self.dx[i];
+            scaled = nan_max(scaled, self.dx[i].abs() / (tol * (1.0 + self.w[i].abs())));
+        }
+        self.dae
+            .residual(self.t0, self.w, self.zero, self.known, self.f);
+        scaled
+    }
+
+    fn residual_norm(&self) -> f64 {
+        max_abs(self.f)
+    }
+
+    fn backward_ok(&mut self, tol: f64) -> bool {
+        newton::backward_ok_dense(self.f, self.dw, None, self.w, tol)
+    }
 }
 
 /// Consistent initial values (seed Sect. 3.3): the static equilibrium `F(t0, w, 0, k0) = 0`
-/// by Newton's method from `w` (the initial guess, overwritten with the solution). Uses the
-/// same buffers as the integrator. Returns the iterations made.
+/// by Newton's method from `w` (the initial guess, overwritten with the solution), with the
+/// integrator's iteration and acceptance test (at least 50 iterations allowed: the guess
+/// may be far). Uses the same buffers as the integrator. Returns the iterations made.
 pub fn consistent_initial_values<D: Dae>(
     dae: &mut D,
     t0: f64,
@@ -795,46 +929,27 @@ pub fn consistent_initial_values<D: Dae>(
     let (f, rest) = rest.split_at_mut(n);
     let (dx, rest) = rest.split_at_mut(n);
     let (dw, rest) = rest.split_at_mut(nn);
-    let dwdot = &mut rest[..nn];
+    let (dwdot, rest) = rest.split_at_mut(nn);
+    let lu = &mut rest[..nn];
     zero.iter_mut().for_each(|x| *x = 0.0);
-    let tol = options.tolerance;
-    let limit = options.max_iterations.max(50);
     dae.residual(t0, w, zero, k0, f);
-    for iteration in 1..=limit {
-        dae.jacobians(t0, w, zero, k0, dw, dwdot);
-        if let Err(e) = lu_factor(dw, n, buffers.pivots) {
-            return Err(match e {
-                Singular::Pivot { column, .. } => SolveError::Singular {
-                    step: 0,
-                    t: t0,
-                    column,
-                },
-                Singular::NonFinite => SolveError::NonFinite { step: 0, t: t0 },
-            });
-        }
-        for i in 0..n {
-            dx[i] = -f[i];
-        }
-        lu_solve(dw, n, buffers.pivots, dx);
-        let mut scaled: f64 = 0.0;
-        for i in 0..n {
-            w[i] += dx[i];
-            scaled = nan_max(scaled, dx[i].abs() / (tol * (1.0 + w[i].abs())));
-        }
-        dae.residual(t0, w, zero, k0, f);
-        let residual = max_abs(f);
-        if !residual.is_finite() || !scaled.is_finite() {
-            return Err(SolveError::NonFinite { step: 0, t: t0 });
-        }
-        if scaled <= 1.0 || residual <= tol * tol {
-            return Ok(iteration);
-        }
-    }
-    let residual = max_abs(f);
-    Err(SolveError::NoConvergence {
-        step: 0,
-        t: t0,
-        iterations: limit,
-        residual_norm: residual,
-    })
+    let mut system = Equilibrium {
+        dae,
+        t0,
+        known: k0,
+        w,
+        zero,
+        f,
+        dx,
+        dw,
+        dwdot,
+        lu,
+        pivots: buffers.pivots,
+    };
+    let limits = Limits {
+        max_iterations: options.max_iterations.max(50),
+        tolerance: options.tolerance,
+        single: false,
+    };
+    newton::solve(&mut system, limits, 0, t0).map(|stats| stats.iterations)
 }

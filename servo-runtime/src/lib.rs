@@ -14,6 +14,7 @@ pub mod dae;
 pub mod integrator;
 pub mod linalg;
 pub mod math;
+mod newton;
 #[cfg(feature = "std")]
 pub mod run;
 pub mod sampled;

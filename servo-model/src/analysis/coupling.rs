@@ -6,7 +6,7 @@
 use servo_cas::{Cas, CasError, ExprId, Matrix, Symbol};
 use servo_runtime::Realization;
 
-use super::AnalysisError;
+use super::error::AnalysisError;
 use crate::mechanics::{applied_forces, constraint_jacobian};
 use crate::model::Model;
 

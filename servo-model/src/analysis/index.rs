@@ -11,8 +11,8 @@
 
 use servo_cas::{Cas, ExprId, Matrix, Symbol};
 
-use super::AnalysisError;
 use super::coupling::{accelerations_with_multipliers, jacobian};
+use super::error::AnalysisError;
 use super::flow::state_flow;
 use super::generic::sampled_rank;
 use crate::model::Model;

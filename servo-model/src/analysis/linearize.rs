@@ -8,7 +8,7 @@ use std::collections::{HashMap, HashSet};
 
 use servo_cas::{Cas, ExprId, Matrix, Symbol};
 
-use super::AnalysisError;
+use super::error::AnalysisError;
 use crate::mechanics::{applied_forces, constraint_jacobian};
 use crate::model::Model;
 

@@ -10,6 +10,7 @@
 
 pub mod coupling;
 pub mod equilibrium;
+mod error;
 mod flow;
 pub(crate) mod generic;
 pub(crate) mod index;
@@ -19,10 +20,11 @@ pub mod zeros;
 
 use std::collections::HashMap;
 
-use servo_cas::{CasError, ExprId, Matrix, Symbol};
+use servo_cas::{ExprId, Matrix, Symbol};
 use servo_runtime::Realization;
 
 pub use coupling::{coupling_matrix, output_jacobian};
+pub use error::AnalysisError;
 pub use linearize::{
     SYMBOLIC_TRANSFER_FUNCTION_MAX, TransferFunction, symbolic_transfer_function, transfer_function,
 };
@@ -30,46 +32,6 @@ pub use relative_degree::relative_degree;
 pub use zeros::NonMinimumPhase;
 
 use crate::model::Model;
-
-/// Why an analysis could not be completed.
-#[derive(Debug, Clone, PartialEq)]
-pub enum AnalysisError {
-    /// The mass matrix (or the constrained saddle-point matrix) is singular.
-    SingularMassMatrix(String),
-    /// The servo-constraints never determine all inputs and multipliers: the outputs are
-    /// dependent, or an input never reaches them.
-    IndexUndetermined(String),
-    /// A CAS operation failed (e.g. expression swell).
-    Cas(CasError),
-}
-
-impl AnalysisError {
-    /// Whether the derivation stopped at the CAS work budget (expression swell): a later
-    /// stage on the same model would spend its budget the same way.
-    pub fn is_too_large(&self) -> bool {
-        matches!(self, AnalysisError::Cas(CasError::TooLarge { .. }))
-    }
-}
-
-impl std::fmt::Display for AnalysisError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            AnalysisError::SingularMassMatrix(s) => write!(f, "singular mass matrix: {s}"),
-            AnalysisError::IndexUndetermined(s) => {
-                write!(f, "the differentiation index is not defined: {s}")
-            }
-            AnalysisError::Cas(e) => write!(f, "symbolic computation failed: {e}"),
-        }
-    }
-}
-
-impl std::error::Error for AnalysisError {}
-
-impl From<CasError> for AnalysisError {
-    fn from(e: CasError) -> Self {
-        AnalysisError::Cas(e)
-    }
-}
 
 /// Something the user should know about an analysis that did complete.
 #[derive(Debug, Clone, PartialEq)]
@@ -168,6 +130,12 @@ impl Analysis {
             Some(r) => r.iter().copied().max().unwrap_or(0),
             None => self.dae_index.saturating_sub(1),
         }
+    }
+
+    /// Why the outputs are not minimum phase, if they are not: the zeros in the closed right
+    /// half-plane.
+    pub fn non_minimum_phase(&self) -> NonMinimumPhase {
+        NonMinimumPhase::classify(&self.zero_dynamics_eigenvalues, self.minimum_phase)
     }
 
     /// The same analysis with [`Analysis::symbolic_transfer_function`] filled for `model`

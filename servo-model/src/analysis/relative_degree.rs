@@ -4,8 +4,8 @@
 
 use servo_cas::{Cas, ExprId, Matrix};
 
-use super::AnalysisError;
 use super::coupling::accelerations_eliminated;
+use super::error::AnalysisError;
 use super::flow::state_flow;
 use crate::model::Model;
 

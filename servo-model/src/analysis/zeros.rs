@@ -12,7 +12,6 @@ use std::collections::HashMap;
 use nalgebra::DMatrix;
 use servo_cas::{Cas, ExprId, Symbol};
 
-use super::Analysis;
 use crate::mechanics::applied_forces;
 use crate::model::Model;
 
@@ -266,13 +265,14 @@ pub struct NonMinimumPhase {
 }
 
 impl NonMinimumPhase {
-    /// The zeros of `a` outside the open left half-plane.
-    pub fn of(a: &Analysis) -> NonMinimumPhase {
+    /// The zeros outside the open left half-plane, where the analysis found the outputs not
+    /// minimum phase (`minimum_phase == Some(false)`).
+    pub fn classify(zeros: &[[f64; 2]], minimum_phase: Option<bool>) -> NonMinimumPhase {
         let mut out = NonMinimumPhase::default();
-        if a.minimum_phase != Some(false) {
+        if minimum_phase != Some(false) {
             return out;
         }
-        for z in &a.zero_dynamics_eigenvalues {
+        for z in zeros {
             if is_unstable(*z) {
                 out.unstable.push(*z);
             } else if is_on_axis(*z) {

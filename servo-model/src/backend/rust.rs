@@ -15,12 +15,15 @@ use servo_runtime::{FormulationKind, Realization};
 use super::compiled::Compiled;
 use crate::analysis::Analysis;
 use crate::model::Model;
-use crate::pipeline::Artifacts;
 
-/// The items for one model: parameter struct, constants, analysis, and one type per
-/// compiled formulation of `artifacts`. `source` is the model's text (kept as a constant).
-pub fn emit(model: &Model, artifacts: &Artifacts, source: &str) -> TokenStream {
-    let analysis = &artifacts.analysis;
+/// The items for one model: parameter struct, constants, `analysis`, and one type per
+/// `compiled` formulation. `source` is the model's text (kept as a constant).
+pub fn emit(
+    model: &Model,
+    analysis: &Analysis,
+    compiled: &[Compiled],
+    source: &str,
+) -> TokenStream {
     let name = format_ident!("{}", model.name());
     let params: Vec<Ident> = model
         .parameters()
@@ -49,7 +52,7 @@ pub fn emit(model: &Model, artifacts: &Artifacts, source: &str) -> TokenStream {
     let analysis_const = analysis_tokens(analysis);
     let mut form_items = Vec::new();
     let mut constructors = Vec::new();
-    for c in &artifacts.compiled {
+    for c in compiled {
         let (ty, ctor) = formulation_type(c, &name, &params);
         form_items.push(ty);
         constructors.push(ctor);

@@ -162,7 +162,7 @@ fn expand_file(args: &FileArgs) -> TokenStream {
         }
     };
     let shown = full.display().to_string();
-    let models = match crate::compile_source(&src, &args.consts) {
+    let models = match crate::front::compile_source(&src, &args.consts) {
         Ok(mut m) => {
             if let Some(name) = &args.name {
                 if m.len() != 1 {
@@ -177,7 +177,7 @@ fn expand_file(args: &FileArgs) -> TokenStream {
             // positions in the file are lost. Parse again with proc-macro2's own tokenizer,
             // which records lines and columns, and report file:line:column.
             proc_macro2::fallback::force();
-            let again = crate::compile_source(&src, &args.consts);
+            let again = crate::front::compile_source(&src, &args.consts);
             proc_macro2::fallback::unforce();
             let message = match again {
                 Err(d) => d
@@ -215,7 +215,7 @@ fn expand_file(args: &FileArgs) -> TokenStream {
 
 /// The stand-ins for the models of a file that did not compile, renamed to `name` if given.
 fn file_stubs(src: &str, name: Option<&str>) -> TokenStream {
-    match crate::parse_source(src) {
+    match crate::front::parser::parse_source(src) {
         Ok(asts) => asts.iter().map(|a| stub::for_ast(a, name)).collect(),
         Err(_) => match (name, src.parse::<TokenStream>()) {
             (Some(n), _) => {
@@ -232,7 +232,7 @@ fn file_stubs(src: &str, name: Option<&str>) -> TokenStream {
 /// only one the user's crate shows.
 fn expand_inline(input: TokenStream) -> TokenStream {
     let source = input.to_string();
-    let asts = match crate::parse_models(input.clone()) {
+    let asts = match crate::front::parser::parse_models(input.clone()) {
         Ok(a) => a,
         Err(d) => {
             let mut out = errors(&d);
@@ -242,7 +242,7 @@ fn expand_inline(input: TokenStream) -> TokenStream {
     };
     let mut out = TokenStream::new();
     for ast in &asts {
-        match crate::lower(ast, &HashMap::new()) {
+        match crate::front::lower(ast, &HashMap::new()) {
             Ok(m) => match crate::pipeline::emit(&m, &source) {
                 Ok(items) => out.extend(items),
                 Err(e) => {

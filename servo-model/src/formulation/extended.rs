@@ -29,7 +29,7 @@ use std::collections::HashMap;
 
 use servo_cas::{Cas, ExprId, Symbol};
 
-use super::FormulationError;
+use super::form::FormulationError;
 use super::form::{Draft, dot, kinematic_rows, model_unknowns, state_rows, velocity_dots};
 use crate::analysis::index::reduction;
 use crate::mechanics::motion_rows;

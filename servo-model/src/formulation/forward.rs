@@ -3,7 +3,7 @@
 
 use servo_cas::Cas;
 
-use super::FormulationError;
+use super::form::FormulationError;
 use super::form::{Draft, kinematic_rows, model_unknowns, state_rows, velocity_dots};
 use crate::mechanics::motion_rows;
 use crate::model::Model;

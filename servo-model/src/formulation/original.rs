@@ -4,7 +4,7 @@
 
 use servo_cas::Cas;
 
-use super::FormulationError;
+use super::form::FormulationError;
 use super::form::{Draft, kinematic_rows, model_unknowns, references, state_rows, velocity_dots};
 use crate::mechanics::motion_rows;
 use crate::model::Model;

@@ -7,7 +7,7 @@
 
 use servo_cas::{Cas, ExprId, Matrix};
 
-use super::FormulationError;
+use super::form::FormulationError;
 use super::form::{Draft, kinematic_rows, references, velocity_dots};
 use crate::analysis::{AnalysisError, output_jacobian};
 use crate::mechanics::motion_rows;

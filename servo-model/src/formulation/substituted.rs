@@ -8,7 +8,7 @@ use std::collections::HashMap;
 
 use servo_cas::{Cas, ExprId, Symbol};
 
-use super::FormulationError;
+use super::form::FormulationError;
 use super::form::{Draft, dot, kinematic_rows, references, state_rows, velocity_dots};
 use crate::mechanics::motion_rows;
 use crate::model::Model;

@@ -1,19 +1,13 @@
 //! `let` names: lowered once, on first use (or at the end, so an unused one is checked too),
-//! with cycles reported along the path that closes them.
-
-use std::collections::HashMap;
+//! with cycles reported along the path that closes them. The lowering asks [`Lets`] where
+//! each `let` stands and lowers its expression itself.
 
 use servo_cas::ExprId;
 
 use super::ast::Binding;
-use super::lower::Lowerer;
+use super::context::Context;
 
-/// One `let` declaration and how far its lowering got.
-pub(super) struct LetSlot<'a> {
-    pub(super) binding: &'a Binding,
-    pub(super) state: LetState,
-}
-
+/// How far the lowering of one `let` got.
 #[derive(Clone, Copy)]
 pub(super) enum LetState {
     Pending,
@@ -22,53 +16,65 @@ pub(super) enum LetState {
     Failed,
 }
 
-impl<'a> Lowerer<'a> {
+/// One `let` declaration and its state.
+struct LetSlot<'a> {
+    binding: &'a Binding,
+    state: LetState,
+}
+
+/// Every `let` of a model, and those being lowered (innermost last), for naming cycles.
+#[derive(Default)]
+pub(super) struct Lets<'a> {
+    slots: Vec<LetSlot<'a>>,
+    stack: Vec<usize>,
+}
+
+impl<'a> Lets<'a> {
     /// Register a `let` whose name was declared.
-    pub(super) fn add_let(&mut self, binding: &'a Binding) {
-        self.lets.push(LetSlot {
+    pub(super) fn add(&mut self, binding: &'a Binding) {
+        self.slots.push(LetSlot {
             binding,
             state: LetState::Pending,
         });
     }
 
-    /// The value of `let` number `i`, lowering it on first use.
-    pub(super) fn let_value(&mut self, i: usize) -> Option<ExprId> {
-        match self.lets[i].state {
-            LetState::Done(v) => Some(v),
-            LetState::Failed => None,
-            LetState::Lowering => {
-                self.report_cycle(i);
-                None
-            }
-            LetState::Pending => {
-                self.lets[i].state = LetState::Lowering;
-                self.let_stack.push(i);
-                let b = self.lets[i].binding;
-                let saved = std::mem::take(&mut self.uses);
-                let v = self.expr(&b.value, &HashMap::new());
-                self.uses = saved;
-                self.let_stack.pop();
-                // A cycle may have marked it failed meanwhile.
-                if matches!(self.lets[i].state, LetState::Failed) {
-                    return None;
-                }
-                self.lets[i].state = match v {
-                    Some(v) => LetState::Done(v),
-                    None => LetState::Failed,
-                };
-                v
-            }
+    pub(super) fn len(&self) -> usize {
+        self.slots.len()
+    }
+
+    pub(super) fn state(&self, i: usize) -> LetState {
+        self.slots[i].state
+    }
+
+    /// `let` number `i` is being lowered now: its binding.
+    pub(super) fn begin(&mut self, i: usize) -> &'a Binding {
+        self.slots[i].state = LetState::Lowering;
+        self.stack.push(i);
+        self.slots[i].binding
+    }
+
+    /// The lowering of `let` number `i` ended with `value`: its value, unless a cycle
+    /// through it failed it meanwhile.
+    pub(super) fn end(&mut self, i: usize, value: Option<ExprId>) -> Option<ExprId> {
+        self.stack.pop();
+        if matches!(self.slots[i].state, LetState::Failed) {
+            return None;
         }
+        self.slots[i].state = match value {
+            Some(v) => LetState::Done(v),
+            None => LetState::Failed,
+        };
+        value
     }
 
     /// `let` number `i` was reached while it was being lowered: a cycle through the `let`s
     /// on the stack since it, each marked failed.
-    fn report_cycle(&mut self, i: usize) {
-        let b = self.lets[i].binding;
-        let start = self.let_stack.iter().position(|k| *k == i).unwrap_or(0);
-        let mut names: Vec<String> = self.let_stack[start..]
+    pub(super) fn report_cycle(&mut self, cx: &mut Context<'_>, i: usize) {
+        let b = self.slots[i].binding;
+        let start = self.stack.iter().position(|k| *k == i).unwrap_or(0);
+        let mut names: Vec<String> = self.stack[start..]
             .iter()
-            .map(|k| self.lets[*k].binding.name.to_string())
+            .map(|k| self.slots[*k].binding.name.to_string())
             .collect();
         names.push(b.name.to_string());
         if names.len() > 2 {
@@ -82,16 +88,16 @@ impl<'a> Lowerer<'a> {
                 via.join(", "),
                 names.join(" → ")
             );
-            self.error(b.name.span(), msg);
-            for k in self.let_stack[start..].iter().copied() {
-                self.lets[k].state = LetState::Failed;
+            cx.error(b.name.span(), msg);
+            for k in self.stack[start..].iter().copied() {
+                self.slots[k].state = LetState::Failed;
             }
             return;
         }
-        self.error(
+        cx.error(
             b.name.span(),
             format!("`let {}` refers to itself (a cycle of `let`s)", b.name),
         );
-        self.lets[i].state = LetState::Failed;
+        self.slots[i].state = LetState::Failed;
     }
 }

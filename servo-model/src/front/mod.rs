@@ -1,14 +1,18 @@
 //! The front end: DSL text or tokens to a valid [`Model`], or every error with its span.
 //!
 //! [`parser`] turns proc-macro2 tokens into the spanned [`ast`] (never panicking, all
-//! errors collected); [`lower`](mod@lower) resolves names ([`scope`]), evaluates constants
-//! and integer expressions ([`constant`]), inlines `let`s ([`lets`]), builds every
-//! expression in the CAS and checks it against DESIGN.md's rules ([`validate`]), and takes
-//! the equations of motion of the energy form from [`crate::mechanics`].
+//! errors collected); [`lower`](mod@lower) builds every expression in the CAS and checks it
+//! against DESIGN.md's rules ([`validate`]), with the declarations ([`scope`]), constant and
+//! integer evaluation ([`constant`], [`integer`]) and the `let` bookkeeping ([`lets`]) working on the
+//! state they share ([`context`]); the equations of motion of the energy form come from
+//! [`crate::mechanics`]. The accepted sizes are in [`limits`].
 
 pub mod ast;
-mod constant;
+pub(crate) mod constant;
+mod context;
+mod integer;
 mod lets;
+mod limits;
 mod lower;
 pub mod parser;
 mod scope;
@@ -17,8 +21,7 @@ mod validate;
 use std::collections::HashMap;
 
 pub use constant::constant_number;
-pub(crate) use constant::constant_value;
-pub use lower::{LOWERING_WORK_LIMIT, MAX_DIMENSION, MAX_EXPONENT, MAX_SIZE, MAX_SUM_TERMS};
+pub use limits::{LOWERING_WORK_LIMIT, MAX_DIMENSION, MAX_EXPONENT, MAX_SIZE, MAX_SUM_TERMS};
 
 use crate::diagnostic::Diagnostics;
 use crate::model::Model;
@@ -47,9 +50,9 @@ pub fn compile_source(src: &str, consts: &HashMap<String, i64>) -> Result<Vec<Mo
 pub fn lower(ast: &ModelAst, consts: &HashMap<String, i64>) -> Result<Model, Diagnostics> {
     let mut l = lower::Lowerer::new(ast);
     l.run(consts);
-    if l.diags.is_empty() {
+    if l.cx.diags.is_empty() {
         Ok(l.finish())
     } else {
-        Err(l.diags)
+        Err(l.cx.diags)
     }
 }

@@ -1,84 +1,17 @@
-//! Name resolution: what each declared name stands for, the class of every variable symbol,
-//! and the declarations that fill them (consts, parameters, coordinates, inputs, states).
+//! The declarations: consts, parameters, coordinates, inputs and states enter the
+//! [`Scope`](super::context::Scope), each name once, reserved names and sizes checked.
 
 use std::collections::{HashMap, HashSet};
 
 use proc_macro2::Span;
-use servo_cas::Symbol;
 
 use super::ast::{Declared, SectionKind};
 use super::constant::{FUNCTIONS, constant};
-use super::lower::{Lowerer, MAX_DIMENSION, MAX_SIZE};
+use super::context::{Class, Context, Entity};
+use super::limits::{MAX_DIMENSION, MAX_SIZE};
 use crate::model::Parameter;
 
-/// What a declared name stands for.
-#[derive(Debug, Clone)]
-pub(super) enum Entity {
-    Parameter(Symbol),
-    Const(i64),
-    /// A coordinate, input or state: one symbol, or `size` symbols `x[1]..x[size]`.
-    Variable {
-        symbols: Vec<Symbol>,
-        indexed: bool,
-    },
-    Output,
-    Let(usize),
-    /// Declared, but its declaration had an error (already reported): uses fail silently,
-    /// so one mistake does not cascade into "unknown name" errors.
-    Poisoned,
-}
-
-/// The classes of variables, for "may depend on" checks.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-pub(super) enum Class {
-    Coordinate,
-    Velocity,
-    State,
-    Input,
-    Time,
-}
-
-impl Class {
-    pub(super) fn describe(self) -> &'static str {
-        match self {
-            Class::Coordinate => "a coordinate",
-            Class::Velocity => "a velocity",
-            Class::State => "a state",
-            Class::Input => "an input",
-            Class::Time => "the time `t`",
-        }
-    }
-}
-
-/// Everything the declarations define.
-#[derive(Default)]
-pub(super) struct Scope {
-    /// Every declared name, with what it is and where it was declared.
-    pub(super) names: HashMap<String, (Entity, Span)>,
-    /// Class of every variable symbol (velocities and `t` included).
-    pub(super) class_of: HashMap<Symbol, Class>,
-    /// Coordinate symbol → velocity symbol.
-    pub(super) velocity_of: HashMap<Symbol, Symbol>,
-    /// Where each variable symbol was declared.
-    pub(super) declared_at: HashMap<Symbol, Span>,
-    /// A coordinate declaration failed: the equations of motion are not checked.
-    pub(super) poisoned_coordinates: bool,
-    /// An input declaration failed: the number of inputs is not checked.
-    pub(super) poisoned_inputs: bool,
-    pub(super) coordinates: Vec<Symbol>,
-    pub(super) velocities: Vec<Symbol>,
-    pub(super) states: Vec<Symbol>,
-    pub(super) inputs: Vec<Symbol>,
-}
-
-impl Scope {
-    /// The class of a variable symbol; `None` for parameters.
-    pub(super) fn class(&self, s: Symbol) -> Option<Class> {
-        self.class_of.get(&s).copied()
-    }
-}
-
-impl Lowerer<'_> {
+impl Context<'_> {
     /// Declare `name`; false (and an error) if it is taken or reserved.
     pub(super) fn declare(&mut self, name: &str, entity: Entity, span: Span) -> bool {
         if matches!(name, "pi" | "t") || FUNCTIONS.contains(&name) {

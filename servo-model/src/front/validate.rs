@@ -9,8 +9,7 @@ use std::collections::HashMap;
 use proc_macro2::Span;
 use servo_cas::ExprId;
 
-use super::lower::Lowerer;
-use super::scope::Class;
+use super::context::{Class, Context};
 
 /// Where a section's expressions may reach, and what to say when they reach further.
 pub(super) struct Allowed {
@@ -61,7 +60,7 @@ pub(super) const OUTPUT: Allowed = Allowed {
     what: "an output (outputs are functions of the coordinates, z(y))",
 };
 
-impl Lowerer<'_> {
+impl Context<'_> {
     /// Each section at most once (`const` and `let` may repeat).
     pub(super) fn check_duplicate_sections(&mut self) {
         let mut seen: HashMap<&'static str, Span> = HashMap::new();
