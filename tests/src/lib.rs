@@ -13,10 +13,20 @@
 //! Its one normal dependency, `servo-link-check` with `workspace-build`, is not for the tests:
 //! it keeps workspace-wide builds compiling (see link-check/src/lib.rs).
 //!
-//! The README's Rust snippets are doctests of this crate (`cargo test -p tests --doc`), and
-//! `servo-cli/tests/readme.rs` runs its `servo` commands.
+//! The Rust snippets of the README, of docs/runtime.md and of docs/macro.md are doctests of
+//! this crate (`cargo test -p tests --doc`), and `servo-cli/tests/readme.rs` runs the `servo`
+//! commands of the README and of every docs/*.md.
 
 // The README's Rust snippets are compiled and run as doctests of this crate.
 #[doc = include_str!("../../README.md")]
 #[cfg(doctest)]
 pub struct ReadmeDoctests;
+
+// So are those of the user documentation that show Rust: the runtime guide and the macro.
+#[doc = include_str!("../../docs/runtime.md")]
+#[cfg(doctest)]
+pub struct RuntimeGuideDoctests;
+
+#[doc = include_str!("../../docs/macro.md")]
+#[cfg(doctest)]
+pub struct MacroDoctests;
