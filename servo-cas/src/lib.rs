@@ -40,7 +40,6 @@ pub use simplify::DEFAULT_EXPAND_LIMIT;
 /// and tape build, so this bounds each of them. The models of `models/` need at most 51 278
 /// units (the crane's analysis; `cargo run --release -p servo-model --example budget_cost`
 /// bisects every stage). Past the budget the derivation stops with [`CasError::TooLarge`]
-/// instead of running for minutes (164–274 ns per unit in release on the CI machine, so
-/// about 6 s at this budget).
+/// instead of running for minutes; the time this bounds is measured in RELIABILITY.md.
 pub const DEFAULT_WORK_LIMIT: u64 = 20_000_000;
 pub use zero::{RELATIVE_TOLERANCE, SAMPLE_POINTS, ZeroTest};

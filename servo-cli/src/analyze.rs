@@ -147,7 +147,7 @@ fn to_json(a: &Analysis) -> Value {
         .collect();
     // Why it is not minimum phase (empty unless `minimum_phase` is false): the zeros with
     // positive real part and those on the imaginary axis, within the minimum-phase tolerance.
-    let nmp = servo_model::analysis::NonMinimumPhase::of(a);
+    let nmp = a.non_minimum_phase();
     let pairs =
         |zs: &[[f64; 2]]| -> Vec<Value> { zs.iter().map(|z| json!([z[0], z[1]])).collect() };
     let params: serde_json::Map<String, Value> = report::parameters(a)

@@ -1,7 +1,7 @@
-//! servo-cli: the `servo` command-line tool (DESIGN.md, "The CLI `servo`").
-//!
-//! `servo analyze` and `servo codegen` are implemented; `solve`, `simulate` and `paper` arrive
-//! with the issues that build the runtime and the paper reproduction.
+//! servo-cli: the `servo` command-line tool: `analyze`, `solve`, `simulate`, `codegen` and
+//! `paper` (docs/cli.md). A shell over the libraries: it parses arguments, runs the
+//! servo-model pipeline and the servo-runtime integrators, and formats their results; it
+//! never touches the CAS.
 
 mod analyze;
 mod codegen;

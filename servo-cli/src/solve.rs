@@ -229,7 +229,7 @@ pub fn run(args: &Args) -> Result<(), String> {
 /// imaginary axis (an undamped chain) only warn: that internal dynamics is bounded for
 /// simple zeros and the seed solves such cases.
 fn check_zero_dynamics(a: &servo_model::Analysis, allow_unstable: bool) -> Result<(), String> {
-    let nmp = servo_model::analysis::NonMinimumPhase::of(a);
+    let nmp = a.non_minimum_phase();
     let output_names = a.model.output_names();
     let outputs = output_names.join(", ");
     let many = output_names.len() > 1;

@@ -4,9 +4,9 @@
 //! and consistent initial values by the static equilibrium (Sect. 3.3).
 //!
 //! Every method's step and the consistent initialization solve their nonlinear system with
-//! the one Newton iteration of [`crate::newton`] (its acceptance test is documented there);
-//! this module sets the systems up: [`OneStage`] for implicit Euler and BDF, [`Stages`] for
-//! Radau IIA, [`Equilibrium`] for the initial values.
+//! the one Newton iteration of the runtime (`newton.rs`: one loop, one acceptance test, both
+//! documented in [`NewtonOptions`]); this module sets the systems up: `OneStage` for implicit
+//! Euler and BDF, `Stages` for Radau IIA, `Equilibrium` for the initial values.
 //!
 //! **No allocation, no panic.** All buffers are borrowed from the caller ([`Buffers`]), so
 //! generated models run from stack arrays; failures are [`SolveError`] values naming the step,
@@ -89,6 +89,13 @@ fn radau(s: usize) -> ([f64; 3], [[f64; 3]; 3]) {
 }
 
 /// Newton's limits.
+///
+/// Every step (and the consistent initialization) makes at least one Newton update, and an
+/// iterate is accepted when either the scaled update is small,
+/// `max_i |Δw_i| / (tol (1 + |w_i|)) ≤ 1`, or the residual passes a backward-error test,
+/// `|F_r| ≤ tol (1 + Σ_c |J_rc| (1 + |w_c|))` for every row (F is no larger than what a
+/// relative perturbation `tol` of w produces, whatever the scaling of the rows). A NaN is never
+/// accepted.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NewtonOptions {
     /// Iterations per step (the seed uses 10).

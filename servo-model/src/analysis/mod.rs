@@ -1,9 +1,11 @@
 //! The analysis of seed Sects. 2–3 at the model's parameter values: the coupling matrix P
-//! and the realization ([`coupling`]), the vector relative degree ([`relative_degree`](mod@relative_degree)), the
-//! differentiation index of the servo-constraint DAE and its hidden constraints
-//! ([`index`]), the internal dynamics, the static equilibrium ([`equilibrium`]), the
+//! and the realization ([`coupling`]), the vector relative degree
+//! ([`relative_degree`](mod@relative_degree)), the differentiation index of the
+//! servo-constraint DAE and its hidden constraints (`index`, by reduction along the flow of
+//! `flow`), the internal dynamics, the static equilibrium ([`equilibrium`]), the
 //! linearization about it ([`linearize`]: transfer function, zero polynomial) and its zeros
-//! ([`zeros`]: certified signs, minimum phase).
+//! ([`zeros`]: certified signs, minimum phase). Rank decisions at generic points are in
+//! `generic`.
 //!
 //! Every result is a value (numbers, expressions in [`Analysis::model`]'s arena, enums);
 //! turning them into text is [`crate::report`]'s job.

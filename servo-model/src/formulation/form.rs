@@ -1,6 +1,6 @@
-//! What every formulation is made of: the [`Formulation`] itself, the [`Draft`] each form
+//! What every formulation is made of: the [`Formulation`] itself, the `Draft` each form
 //! builds, the rows the forms share (kinematics, first-order dynamics; the equations of
-//! motion are [`crate::mechanics::motion_rows`]), the reference symbols, and the assembly
+//! motion are `crate::mechanics::motion_rows`), the reference symbols, and the assembly
 //! (derivative symbols, Jacobians, flags).
 
 // Matrix code indexes rows and columns together.

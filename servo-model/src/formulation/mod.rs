@@ -1,8 +1,7 @@
 //! Inverse-model formulations: the servo-constraint DAE written as `F(t, w, ẇ, k) = 0`, in
-//! the forms of seed Sect. 3.2, with symbolic Jacobians. One module per form
-//! ([`original`](mod@original), [`projected`](mod@projected),
-//! [`substituted`](mod@substituted), [`extended`](mod@extended), [`forward`](mod@forward)),
-//! each building a draft that [`form`] assembles.
+//! the forms of seed Sect. 3.2, with symbolic Jacobians. One module per form (`original`,
+//! `projected`, `substituted`, `extended`, `forward`), each building a draft that [`form`]
+//! assembles.
 //!
 //! Conventions shared by every form (the generated code and the snapshots follow them):
 //! - unknowns w in the order coordinates y, velocities v, multipliers λ, first-order states,

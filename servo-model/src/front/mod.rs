@@ -1,11 +1,11 @@
 //! The front end: DSL text or tokens to a valid [`Model`], or every error with its span.
 //!
 //! [`parser`] turns proc-macro2 tokens into the spanned [`ast`] (never panicking, all
-//! errors collected); [`lower`](mod@lower) builds every expression in the CAS and checks it
-//! against DESIGN.md's rules ([`validate`]), with the declarations ([`scope`]), constant and
-//! integer evaluation ([`constant`], [`integer`]) and the `let` bookkeeping ([`lets`]) working on the
-//! state they share ([`context`]); the equations of motion of the energy form come from
-//! [`crate::mechanics`]. The accepted sizes are in [`limits`].
+//! errors collected); `lower` builds every expression in the CAS and checks it
+//! against DESIGN.md's rules (`validate`), with the declarations (`scope`), constant and
+//! integer evaluation (`constant`, `integer`) and the `let` bookkeeping (`lets`) working on the
+//! state they share (`context`); the equations of motion of the energy form come from
+//! [`crate::mechanics`]. The accepted sizes are in `limits`.
 
 pub mod ast;
 pub(crate) mod constant;
