@@ -376,3 +376,45 @@ fn equilibrium_found_from_another_guess_where_zero_is_singular() {
     assert!((lambda + 9.81).abs() < 1e-9, "λ = {lambda}");
     assert_eq!(data.len(), 501);
 }
+
+/// The extended form is derived at the `--param` values, not at the file's defaults: with a
+/// damper (d = 1) the chain's relative degree drops from 4 to 3 (seed Sect. 4.3), so the
+/// extended form of the undamped file would solve another model. Checked against a second
+/// method, the substituted form at the same values (both BDF3, Δt = 0.01: their inputs
+/// differ by the discretization, far below 1e-5 of max |F| ≈ 10 N); before the fix they
+/// differed by 0.44 N.
+#[test]
+fn the_extended_form_is_derived_at_the_param_values() {
+    let solve = |form: &str| {
+        let (ok, csv, err) = servo(&[
+            "solve",
+            "models/chain.servo",
+            "--const",
+            "f=2",
+            "--param",
+            "d=1",
+            "--traj",
+            "z=smoothstep(0,2,0,15,8)",
+            "--dt",
+            "0.01",
+            "--method",
+            "bdf3",
+            "--formulation",
+            form,
+            "--no-verify",
+        ]);
+        assert!(ok, "{form}: {err}");
+        let (header, rows) = rows(&csv);
+        let f = header.iter().position(|h| h == "F").expect("an F column");
+        rows.iter().map(|r| r[f]).collect::<Vec<f64>>()
+    };
+    let (extended, substituted) = (solve("extended"), solve("substituted"));
+    assert_eq!(extended.len(), substituted.len());
+    let scale = substituted.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let worst = extended
+        .iter()
+        .zip(&substituted)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(scale > 5.0, "max |F| = {scale}");
+    assert!(worst < 1e-5 * scale, "max |F_ext − F_subs| = {worst:e}");
+}
