@@ -10,7 +10,7 @@
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
 use servo_cas::{Op, Operand, Program};
-use servo_runtime::{FormulationKind, Realization};
+use servo_runtime::{FormulationKind, OwnedPlan, Realization};
 
 use super::compiled::Compiled;
 use crate::analysis::Analysis;
@@ -135,12 +135,9 @@ fn analysis_tokens(a: &Analysis) -> TokenStream {
     }
 }
 
-/// The type of one formulation, and its constructor on the parameter struct.
-fn formulation_type(
-    c: &Compiled,
-    model_name: &Ident,
-    params: &[Ident],
-) -> (TokenStream, TokenStream) {
+/// The names of one formulation's items: its type (`MassOnCarOriginal`), its constructor
+/// on the parameter struct (`original`), and its `FormulationKind` variant.
+fn names(c: &Compiled, model_name: &Ident) -> (Ident, Ident, Ident) {
     let suffix = match c.kind {
         FormulationKind::Original => "Original",
         FormulationKind::Projected => "Projected",
@@ -149,159 +146,156 @@ fn formulation_type(
         FormulationKind::Extended => "Index1",
         FormulationKind::Forward => "Forward",
     };
-    let ty = format_ident!("{}{}", model_name, suffix);
-    let ctor = format_ident!("{}", c.kind.as_str());
-    let kind = format_ident!(
-        "{}",
-        match c.kind {
-            FormulationKind::Extended => "Extended",
-            _ => suffix,
-        }
-    );
-    let n = c.dimension();
-    let k = c.known.len();
-    let Compiled {
-        invariants,
-        invariant_text,
-        residual,
-        jacobian,
-        dw_pattern,
-        dwdot_pattern,
-        ..
-    } = c;
-    let sources = input_sources(c, params);
-    let m = invariant_text.len();
-    let invariant_sources: Vec<(Ident, TokenStream)> = sources[..params.len()]
-        .iter()
-        .zip(params)
-        .map(|((id, _), p)| (id.clone(), quote! { params.#p }))
-        .collect();
-    let invariants_body = render(invariants, &invariant_sources, |i| {
-        let i = Literal::usize_unsuffixed(i);
-        quote! { out[#i] }
-    });
-    let invariants_doc = if m == 0 {
-        "None: no subexpression of the bodies reads only parameters.".to_owned()
-    } else {
-        let list: Vec<String> = invariant_text
+    let variant = match c.kind {
+        FormulationKind::Extended => "Extended",
+        _ => suffix,
+    };
+    (
+        format_ident!("{}{}", model_name, suffix),
+        format_ident!("{}", c.kind.as_str()),
+        format_ident!("{}", variant),
+    )
+}
+
+/// The rendered bodies of one formulation's programs.
+struct Bodies {
+    invariants: TokenStream,
+    invariants_doc: String,
+    residual: TokenStream,
+    /// The Jacobians' pattern entries, in pattern order.
+    values: TokenStream,
+    /// The dense Jacobians.
+    jacobians: TokenStream,
+    /// `#[inline]`, or `#[inline(never)]` for a large body.
+    inline_residual: TokenStream,
+    inline_jacobian: TokenStream,
+}
+
+impl Bodies {
+    fn new(c: &Compiled, params: &[Ident]) -> Bodies {
+        let n = c.dimension();
+        let sources = input_sources(c, params);
+        let invariant_sources: Vec<(Ident, TokenStream)> = sources[..params.len()]
             .iter()
-            .enumerate()
-            .map(|(i, e)| format!("{i}. `{e}`"))
+            .zip(params)
+            .map(|((id, _), p)| (id.clone(), quote! { params.#p }))
             .collect();
-        format!(
-            "The subexpressions of the bodies that read only parameters, evaluated once \
-             per parameter set:\n\n{}",
-            list.join("\n")
-        )
-    };
-    let residual_body = render(residual, &sources, |i| {
-        let i = Literal::usize_unsuffixed(i);
-        quote! { f[#i] }
-    });
-    let ndw = dw_pattern.len();
-    // Large bodies are kept out of line: inlined into every monomorphized integrator path
-    // they multiply the code LLVM optimizes (release builds of big models took minutes).
-    let inline = |p: &Program| {
-        if p.len() > 200 {
-            quote! { #[inline(never)] }
+        let invariants = render(&c.invariants, &invariant_sources, |i| {
+            let i = Literal::usize_unsuffixed(i);
+            quote! { out[#i] }
+        });
+        let invariants_doc = if c.invariant_text.is_empty() {
+            "None: no subexpression of the bodies reads only parameters.".to_owned()
         } else {
-            quote! { #[inline] }
-        }
-    };
-    let (inline_res, inline_jac) = (inline(residual), inline(jacobian));
-    let values_body = render(jacobian, &sources, |i| {
-        if i < ndw {
-            let at = Literal::usize_unsuffixed(i);
-            quote! { dwv[#at] }
-        } else {
-            let at = Literal::usize_unsuffixed(i - ndw);
-            quote! { dwdv[#at] }
-        }
-    });
-    let plan_tokens = match &c.plan {
-        Some(p) => {
-            let (rp, cp, ptr, cols, diag, dwp, dwdp) = (
-                &p.row_perm,
-                &p.col_perm,
-                &p.row_ptr,
-                &p.cols,
-                &p.diag,
-                &p.dw_pos,
-                &p.dwdot_pos,
-            );
-            let (lr, lc, lp, lq, ld, ldw, ldd) = (
-                rp.len(),
-                cp.len(),
-                ptr.len(),
-                cols.len(),
-                diag.len(),
-                dwp.len(),
-                dwdp.len(),
-            );
-            quote! {
-                ::core::option::Option::Some({
-                    const ROW_PERM: [u16; #lr] = [#(#rp),*];
-                    const COL_PERM: [u16; #lc] = [#(#cp),*];
-                    const ROW_PTR: [u32; #lp] = [#(#ptr),*];
-                    const COLS: [u16; #lq] = [#(#cols),*];
-                    const DIAG: [u32; #ld] = [#(#diag),*];
-                    const DW_POS: [u32; #ldw] = [#(#dwp),*];
-                    const DWDOT_POS: [u32; #ldd] = [#(#dwdp),*];
-                    ::servo_runtime::SparsePlan {
-                        row_perm: &ROW_PERM,
-                        col_perm: &COL_PERM,
-                        row_ptr: &ROW_PTR,
-                        cols: &COLS,
-                        diag: &DIAG,
-                        dw_pos: &DW_POS,
-                        dwdot_pos: &DWDOT_POS,
-                    }
-                })
+            let list: Vec<String> = c
+                .invariant_text
+                .iter()
+                .enumerate()
+                .map(|(i, e)| format!("{i}. `{e}`"))
+                .collect();
+            format!(
+                "The subexpressions of the bodies that read only parameters, evaluated once \
+                 per parameter set:\n\n{}",
+                list.join("\n")
+            )
+        };
+        let residual = render(&c.residual, &sources, |i| {
+            let i = Literal::usize_unsuffixed(i);
+            quote! { f[#i] }
+        });
+        let ndw = c.dw_pattern.len();
+        let values = render(&c.jacobian, &sources, |i| {
+            if i < ndw {
+                let at = Literal::usize_unsuffixed(i);
+                quote! { dwv[#at] }
+            } else {
+                let at = Literal::usize_unsuffixed(i - ndw);
+                quote! { dwdv[#at] }
             }
+        });
+        let jacobians = render(&c.jacobian, &sources, |i| {
+            if i < ndw {
+                let (r, col) = c.dw_pattern[i];
+                let at = Literal::usize_unsuffixed(r as usize * n + col as usize);
+                quote! { dw[#at] }
+            } else {
+                let (r, col) = c.dwdot_pattern[i - ndw];
+                let at = Literal::usize_unsuffixed(r as usize * n + col as usize);
+                quote! { dwdot[#at] }
+            }
+        });
+        // Large bodies are kept out of line: inlined into every monomorphized integrator
+        // path they multiply the code LLVM optimizes (release builds of big models took
+        // minutes).
+        let inline = |p: &Program| {
+            if p.len() > 200 {
+                quote! { #[inline(never)] }
+            } else {
+                quote! { #[inline] }
+            }
+        };
+        Bodies {
+            invariants,
+            invariants_doc,
+            residual,
+            values,
+            jacobians,
+            inline_residual: inline(&c.residual),
+            inline_jacobian: inline(&c.jacobian),
         }
-        None => quote! { ::core::option::Option::None },
+    }
+}
+
+/// The sparse Newton plan as constants (`None` for dense LU).
+fn plan_tokens(plan: Option<&OwnedPlan>) -> TokenStream {
+    let Some(p) = plan else {
+        return quote! { ::core::option::Option::None };
     };
-    let jac_body = render(jacobian, &sources, |i| {
-        if i < ndw {
-            let (r, c) = dw_pattern[i];
-            let at = Literal::usize_unsuffixed(r as usize * n + c as usize);
-            quote! { dw[#at] }
-        } else {
-            let (r, c) = dwdot_pattern[i - ndw];
-            let at = Literal::usize_unsuffixed(r as usize * n + c as usize);
-            quote! { dwdot[#at] }
-        }
-    });
-    let unknown_names = &c.unknowns;
-    let known_names = &c.known;
-    let differential = &c.differential;
-    let orders = &c.reference_orders;
-    let constant = c.constant_jacobian;
-    let dw_rows = dw_pattern.iter().map(|(r, c)| quote! { (#r, #c) });
-    let dwdot_rows = dwdot_pattern.iter().map(|(r, c)| quote! { (#r, #c) });
-    let ndwdot = dwdot_pattern.len();
-    let doc = format!(
-        "`{}` in the {} formulation: N = {n} unknowns `[{}]`, known signals `[{}]`. \
-         Implements `servo_runtime::Dae`.",
-        c.model,
-        c.kind.as_str(),
-        unknown_names.join(", "),
-        known_names.join(", ")
+    let (rp, cp, ptr, cols, diag, dwp, dwdp) = (
+        &p.row_perm,
+        &p.col_perm,
+        &p.row_ptr,
+        &p.cols,
+        &p.diag,
+        &p.dw_pos,
+        &p.dwdot_pos,
     );
-    // The extended form is derived at the default parameter values (its structure depends
-    // on them, `crate::extended`), so it exists for those values only.
-    let fixed = c.kind == FormulationKind::Extended;
-    let ctor_doc = if fixed {
-        format!(
-            "The {} formulation, derived at the default parameter values (which derivatives \
-             are hidden constraints depends on them): `None` for any other values. For \
-             others, use the run-time tape (`servo solve --param`).",
-            c.kind.as_str()
-        )
-    } else {
-        format!("The {} formulation with these parameters.", c.kind.as_str())
-    };
-    let parameter_api = if fixed {
+    let (lr, lc, lp, lq, ld, ldw, ldd) = (
+        rp.len(),
+        cp.len(),
+        ptr.len(),
+        cols.len(),
+        diag.len(),
+        dwp.len(),
+        dwdp.len(),
+    );
+    quote! {
+        ::core::option::Option::Some({
+            const ROW_PERM: [u16; #lr] = [#(#rp),*];
+            const COL_PERM: [u16; #lc] = [#(#cp),*];
+            const ROW_PTR: [u32; #lp] = [#(#ptr),*];
+            const COLS: [u16; #lq] = [#(#cols),*];
+            const DIAG: [u32; #ld] = [#(#diag),*];
+            const DW_POS: [u32; #ldw] = [#(#dwp),*];
+            const DWDOT_POS: [u32; #ldd] = [#(#dwdp),*];
+            ::servo_runtime::SparsePlan {
+                row_perm: &ROW_PERM,
+                col_perm: &COL_PERM,
+                row_ptr: &ROW_PTR,
+                cols: &COLS,
+                diag: &DIAG,
+                dw_pos: &DW_POS,
+                dwdot_pos: &DWDOT_POS,
+            }
+        })
+    }
+}
+
+/// The type's constructors from parameters. The extended form is derived at the default
+/// parameter values (its structure depends on them), so it is built from the defaults only,
+/// through the model's `extended()`.
+fn parameter_api(c: &Compiled, ty: &Ident, model_name: &Ident) -> TokenStream {
+    if c.kind == FormulationKind::Extended {
         quote! {
             fn new(params: #model_name) -> Self {
                 #ty { params, invariants: Self::eval_invariants(&params) }
@@ -319,7 +313,72 @@ fn formulation_type(
                 *self = Self::new(params);
             }
         }
-    };
+    }
+}
+
+/// The constructor of the formulation on the parameter struct (`MassOnCar::original`).
+fn constructor(c: &Compiled, ty: &Ident, ctor: &Ident) -> TokenStream {
+    if c.kind == FormulationKind::Extended {
+        let doc = format!(
+            "The {} formulation, derived at the default parameter values (which derivatives \
+             are hidden constraints depends on them): `None` for any other values. For \
+             others, use the run-time tape (`servo solve --param`).",
+            c.kind.as_str()
+        );
+        quote! {
+            #[doc = #doc]
+            pub fn #ctor(self) -> ::core::option::Option<#ty> {
+                if self == <Self as ::core::default::Default>::default() {
+                    ::core::option::Option::Some(#ty::new(self))
+                } else {
+                    ::core::option::Option::None
+                }
+            }
+        }
+    } else {
+        let doc = format!("The {} formulation with these parameters.", c.kind.as_str());
+        quote! {
+            #[doc = #doc]
+            pub fn #ctor(self) -> #ty { #ty::new(self) }
+        }
+    }
+}
+
+/// The type of one formulation, and its constructor on the parameter struct.
+fn formulation_type(
+    c: &Compiled,
+    model_name: &Ident,
+    params: &[Ident],
+) -> (TokenStream, TokenStream) {
+    let (ty, ctor, kind) = names(c, model_name);
+    let (n, k, m) = (c.dimension(), c.known.len(), c.invariant_count());
+    let Bodies {
+        invariants: invariants_body,
+        invariants_doc,
+        residual: residual_body,
+        values: values_body,
+        jacobians: jac_body,
+        inline_residual: inline_res,
+        inline_jacobian: inline_jac,
+    } = Bodies::new(c, params);
+    let plan_tokens = plan_tokens(c.plan.as_ref());
+    let parameter_api = parameter_api(c, &ty, model_name);
+    let unknown_names = &c.unknowns;
+    let known_names = &c.known;
+    let differential = &c.differential;
+    let orders = &c.reference_orders;
+    let constant = c.constant_jacobian;
+    let (ndw, ndwdot) = (c.dw_pattern.len(), c.dwdot_pattern.len());
+    let dw_rows = c.dw_pattern.iter().map(|(r, c)| quote! { (#r, #c) });
+    let dwdot_rows = c.dwdot_pattern.iter().map(|(r, c)| quote! { (#r, #c) });
+    let doc = format!(
+        "`{}` in the {} formulation: N = {n} unknowns `[{}]`, known signals `[{}]`. \
+         Implements `servo_runtime::Dae`.",
+        c.model,
+        c.kind.as_str(),
+        unknown_names.join(", "),
+        known_names.join(", ")
+    );
     let nn = n * n;
     let item = quote! {
         #[doc = #doc]
@@ -424,24 +483,7 @@ fn formulation_type(
             }
         }
     };
-    let constructor = if fixed {
-        quote! {
-            #[doc = #ctor_doc]
-            pub fn #ctor(self) -> ::core::option::Option<#ty> {
-                if self == <Self as ::core::default::Default>::default() {
-                    ::core::option::Option::Some(#ty::new(self))
-                } else {
-                    ::core::option::Option::None
-                }
-            }
-        }
-    } else {
-        quote! {
-            #[doc = #ctor_doc]
-            pub fn #ctor(self) -> #ty { #ty::new(self) }
-        }
-    };
-    (item, constructor)
+    (item, constructor(c, &ty, &ctor))
 }
 
 /// How each program input is read, and the local it is bound to: parameters from
