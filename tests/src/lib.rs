@@ -2,13 +2,17 @@
 //!
 //! This library is empty on purpose; the crate holds test targets only:
 //!
-//! - `tests/ui.rs`: the trybuild compile-fail suite of `servo_model!`, one case per DSL error
-//!   class of DESIGN.md ("The DSL") and more, grouped by topic in `tests/ui/<topic>/<case>.rs`
-//!   with the expected compiler output in `<case>.stderr` (the message and the caret under the
-//!   offending token). Regenerate with `TRYBUILD=overwrite cargo test -p tests --test ui` and
-//!   read every changed `.stderr`. Model files loaded with `file = "..."` live next to their
-//!   case (`tests/ui/file/*.servo`) and are mirrored into trybuild's generated crate, whose
-//!   `CARGO_MANIFEST_DIR` is what the macro resolves the path against.
+//! - `tests/ui.rs`: the trybuild compile-fail suite of `servo_model!`, for what only rustc can
+//!   show: the stand-ins that keep a broken model's uses quiet (`tests/ui/cascade/`), the file
+//!   form's argument errors (`tests/ui/file/`), several models and mistakes in one invocation
+//!   (`tests/ui/multiple/`), and a few DSL errors as rustc renders their spans
+//!   (`tests/ui/spans/`), each with the expected compiler output in `<case>.stderr`.
+//!   Regenerate with `TRYBUILD=overwrite cargo test -p tests --test ui` and read every changed
+//!   `.stderr`. Model files loaded with `file = "..."` live next to their case
+//!   (`tests/ui/file/*.servo`) and are mirrored into trybuild's generated crate, whose
+//!   `CARGO_MANIFEST_DIR` is what the macro resolves the path against. Every DSL error class
+//!   itself is a case of `docs/examples/errors/`, checked through the CLI and through the
+//!   macro's expansion by `servo-cli/tests/dsl_errors.rs`.
 //!
 //! Its one normal dependency, `servo-link-check` with `workspace-build`, is not for the tests:
 //! it keeps workspace-wide builds compiling (see link-check/src/lib.rs).

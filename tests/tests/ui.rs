@@ -1,7 +1,17 @@
-//! Compile-fail cases for `servo_model!`: one case per DSL error class of DESIGN.md ("The DSL"),
-//! grouped by topic in `tests/ui/<topic>/<case>.rs`, each with the compiler's output in
-//! `<case>.stderr` (regenerate with `TRYBUILD=overwrite cargo test -p tests --test ui`, then
-//! read every changed `.stderr`: the caret must sit under the offending token).
+//! Compile-fail cases for `servo_model!` in a real crate: what only rustc can show. Each DSL
+//! error class is a case of `docs/examples/errors/`, checked through the CLI and through the
+//! macro's expansion (`servo-cli/tests/dsl_errors.rs`); here are only
+//!
+//! - `cascade/`: a broken model's stand-in items, so that its uses in the crate add no errors;
+//! - `file/`: the file form's argument errors, a missing file, an error inside the file;
+//! - `multiple/`: a good and a bad model in one invocation, two errors in one model;
+//! - `spans/`: a few DSL errors as rustc renders them: at a keyword (`missing_semicolon`),
+//!   over a bracket group (`mass_matrix_row_too_short`), at the first token of an expression
+//!   (`input_coefficient_velocity`), with non-ASCII text (`let_cycle_through_two_lets`).
+//!
+//! Each case has the compiler's output in `<case>.stderr` (regenerate with
+//! `TRYBUILD=overwrite cargo test -p tests --test ui`, then read every changed `.stderr`: the
+//! caret must sit under the offending token).
 //!
 //! `file = "..."` cases: trybuild does not compile a case in this crate but in a generated one,
 //! `<target dir>/tests/trybuild/tests/`, and that is the `CARGO_MANIFEST_DIR` the macro sees. So

@@ -1,7 +1,0 @@
-fn main() {}
-
-servo_derive::servo_model! {
-    modl M {
-        coordinates { x }
-    }
-}
