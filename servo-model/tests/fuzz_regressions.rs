@@ -245,8 +245,8 @@ fn sum_over_a_billion_is_refused() {
 // ---- depth: stack overflows before the height limit ------------------------------------------
 
 /// A sum of 200 000 terms written out (`x + x + ... + x`) overflowed the stack (the lowering
-/// recursed down the left-deep tree, 8 MB in release); now trees taller than 1000 are refused
-/// at the operator that crosses the limit.
+/// recursed down the left-deep tree, 8 MB in release); now more than 1000 operators in a row
+/// are refused at the operator that crosses the limit (the 1001st).
 #[test]
 fn long_operator_chains_are_refused() {
     let chain = vec!["x"; 200_000].join(" + ");
@@ -255,7 +255,7 @@ fn long_operator_chains_are_refused() {
         &src,
         &[],
         3,
-        4 * 1000 + 18, // the 1000th `+`
+        4 * 1001 + 18, // the 1001st `+`
         &["expression too long: more than 1000 operators in a row"],
     );
     let chain = vec!["x"; 5000].join("*");
@@ -263,15 +263,17 @@ fn long_operator_chains_are_refused() {
         &oscillator("m/2*der(x)^2", &chain),
         &[],
         3,
-        2 * 1000 + 19, // the 1000th `*`
+        2 * 1001 + 19, // the 1001st `*`
         &["expression too long"],
     );
 }
 
-/// The longest chain allowed lowers on a test thread's 2 MB stack in a debug build.
+/// The longest chain allowed lowers on a test thread's 2 MB stack in a debug build: 999
+/// terms `x^2` (height 2 each) joined by 998 `-`, plus one `+ 1`, is a tree of height 1001
+/// (1000 operators along its spine).
 #[test]
 fn longest_allowed_chain_compiles() {
-    let chain = vec!["x^2"; 998].join(" - ");
+    let chain = vec!["x^2"; 999].join(" - ");
     let src = oscillator("m/2*der(x)^2", &format!("({chain}) + 1"));
     compiles(&src, &[]);
     // Inside the deepest parentheses allowed.

@@ -13,10 +13,20 @@ use crate::front::ast::{ModelAst, SectionKind};
 
 /// The stand-ins for `model`'s name and parameters (as far as they parsed).
 pub fn for_ast(model: &ModelAst, name: Option<&str>) -> TokenStream {
+    if name.is_none() && crate::front::is_rust_keyword(&model.name.to_string()) {
+        // No stand-in can be named so; the model's own error is all there is.
+        return TokenStream::new();
+    }
     let mut params = Vec::new();
     for s in &model.sections {
         if let SectionKind::Parameters(bindings) = &s.kind {
-            params.extend(bindings.iter().map(|b| b.name.clone()));
+            // A keyword is refused as a parameter name: it cannot be a stand-in's field.
+            params.extend(
+                bindings
+                    .iter()
+                    .map(|b| b.name.clone())
+                    .filter(|n| !crate::front::is_rust_keyword(&n.to_string())),
+            );
         }
     }
     let name = match name {

@@ -68,6 +68,11 @@ impl<'a> Lowerer<'a> {
     }
 
     pub(super) fn run(&mut self, overrides: &HashMap<String, i64>) {
+        let model = self.cx.ast.name.to_string();
+        if super::scope::is_rust_keyword(&model) {
+            let span = self.cx.ast.name.span();
+            self.cx.error(span, format!("`{model}` is a Rust keyword, and the model's name is the generated struct's: choose another name"));
+        }
         self.cx.check_duplicate_sections();
         self.cx.declare_consts(overrides);
         self.cx.declare_parameters();
@@ -662,8 +667,8 @@ impl<'a> Lowerer<'a> {
             self.cx.error(
                 keyword,
                 format!(
-                    "`{what}` has {} rows, expected {n} (one per coordinate)",
-                    rows.len()
+                    "`{what}` has {}, expected {n} (one per coordinate)",
+                    count(rows.len(), "row", "rows")
                 ),
             );
             ok = false;

@@ -6,8 +6,8 @@
 //! **Invariant:** the parser never panics; it returns a tree or all the errors it found.
 //!
 //! Limits (each a spanned error, found by fuzzing, `tests/fuzz_regressions.rs`): nesting
-//! deeper than 128 levels, expression trees taller than 1000 (`a + b + ...` of more than
-//! 1000 operands), and numbers outside what an f64 holds (beyond 1e308, or below 1e-308
+//! deeper than 128 levels, more than 1000 binary operators in a row (an expression tree
+//! taller than 1001), and numbers outside what an f64 holds (beyond 1e308, or below 1e-308
 //! and not 0). Names longer than 64 characters get no "did you mean" hint.
 //!
 //! Spans come from proc-macro2 with `span-locations`: outside a proc macro every parsed text
@@ -25,9 +25,13 @@ use crate::diagnostic::Diagnostics;
 /// Expressions nested deeper than this are rejected (the parser recurses).
 const MAX_DEPTH: usize = 128;
 
-/// Expression trees taller than this are rejected: a chain `a + b + c + ...` is a tree as
-/// tall as it is long, and the lowering (and dropping the tree) recurses over the height.
-const MAX_HEIGHT: usize = 1000;
+/// At most this many binary operators in a row: a chain `a + b + c + ...` is a tree as tall
+/// as it is long (one level per operator, one for the leaves), and the lowering (and dropping
+/// the tree) recurses over the height.
+const MAX_OPERATORS: usize = 1000;
+
+/// The height of the tallest tree accepted.
+const MAX_HEIGHT: usize = MAX_OPERATORS + 1;
 
 /// The height of an expression tree (a leaf is 1). Only called on trees the parser has
 /// already bounded by [`MAX_HEIGHT`], so the recursion is bounded.
@@ -80,10 +84,75 @@ pub fn parse_source(src: &str) -> Result<Vec<ModelAst>, Diagnostics> {
         Ok(ts) => parse_models(ts),
         Err(e) => {
             let mut d = Diagnostics::default();
-            d.push(e.span(), format!("cannot tokenize the model source: {e}"));
+            let why = unbalanced_delimiter(src)
+                .unwrap_or_else(|| format!("{e} (a malformed literal or an unbalanced delimiter)"));
+            d.push(e.span(), format!("cannot tokenize the model source: {why}"));
             Err(d)
         }
     }
+}
+
+/// The first unbalanced `(`, `[` or `{` of `src` (comments left out), described for a message
+/// with its 1-based line and column: where the tokenizer stops, the reason is usually one.
+fn unbalanced_delimiter(src: &str) -> Option<String> {
+    let mut open: Vec<(char, usize, usize)> = Vec::new();
+    let mut chars = src.chars().peekable();
+    let (mut line, mut column) = (1, 0);
+    while let Some(ch) = chars.next() {
+        column += 1;
+        match ch {
+            '\n' => {
+                line += 1;
+                column = 0;
+            }
+            '/' if chars.peek() == Some(&'/') => {
+                for c in chars.by_ref() {
+                    if c == '\n' {
+                        line += 1;
+                        column = 0;
+                        break;
+                    }
+                }
+            }
+            '"' => {
+                for c in chars.by_ref() {
+                    column += 1;
+                    match c {
+                        '"' => break,
+                        '\n' => {
+                            line += 1;
+                            column = 0;
+                        }
+                        _ => {}
+                    }
+                }
+            }
+            '(' | '[' | '{' => open.push((ch, line, column)),
+            ')' | ']' | '}' => {
+                let expected = match ch {
+                    ')' => '(',
+                    ']' => '[',
+                    _ => '{',
+                };
+                match open.pop() {
+                    Some((o, _, _)) if o == expected => {}
+                    Some((o, l, c)) => {
+                        return Some(format!(
+                            "`{ch}` at line {line}, column {column} does not close the `{o}` opened at line {l}, column {c}"
+                        ));
+                    }
+                    None => {
+                        return Some(format!(
+                            "`{ch}` at line {line}, column {column} closes nothing"
+                        ));
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    open.pop()
+        .map(|(o, l, c)| format!("the `{o}` opened at line {l}, column {c} is never closed"))
 }
 
 /// Parse a token stream holding one or more model declarations (the macro's input).
@@ -215,6 +284,12 @@ impl Cursor {
     }
 
     /// Collect `#[doc = "..."]` attributes (what `///` comments become).
+    /// Whether the cursor is at `#![doc = "..."]`, what proc-macro2 makes of a `//!` line.
+    fn is_inner_doc(&self) -> bool {
+        self.is_punct('#')
+            && matches!(self.peek2(), Some(TokenTree::Punct(p)) if p.as_char() == '!')
+    }
+
     fn doc_comments(&mut self) -> Vec<String> {
         let mut out = Vec::new();
         while self.is_punct('#') {
@@ -292,6 +367,13 @@ impl Parser {
 
     /// `model Name { sections }`. `None` if the input cannot be resynchronised.
     fn model(&mut self, c: &mut Cursor, doc: Vec<String>) -> Option<ModelAst> {
+        if c.is_inner_doc() {
+            self.error(
+                c.span(),
+                "`//!` (an inner doc comment) is not part of the DSL: document a model with `///` lines before `model`, or use `//` for a plain comment",
+            );
+            return None;
+        }
         if !c.is_ident("model") {
             let msg = format!("expected `model Name {{ ... }}`, found {}", c.found());
             self.error(c.span(), msg);
@@ -622,7 +704,7 @@ impl Parser {
             if h > MAX_HEIGHT {
                 self.error(
                     at,
-                    format!("expression too long: more than {MAX_HEIGHT} operators in a row (write a long sum with `sum(i in a..=b, ...)`, or split it with `let`)"),
+                    format!("expression too long: more than {MAX_OPERATORS} operators in a row (write a long sum with `sum(i in a..=b, ...)`, or split it with `let`)"),
                 );
                 return None;
             }

@@ -11,14 +11,46 @@ use super::context::{Class, Context, Entity};
 use super::limits::{MAX_DIMENSION, MAX_SIZE};
 use crate::model::Parameter;
 
+/// Rust's keywords (strict and reserved, 2024 edition): the model's name and its parameters'
+/// names become Rust identifiers of the generated code (the struct and its fields).
+const RUST_KEYWORDS: [&str; 52] = [
+    "as", "async", "await", "break", "const", "continue", "crate", "dyn", "else", "enum", "extern",
+    "false", "fn", "for", "gen", "if", "impl", "in", "let", "loop", "match", "mod", "move", "mut",
+    "pub", "ref", "return", "self", "Self", "static", "struct", "super", "trait", "true", "type",
+    "unsafe", "use", "where", "while", "abstract", "become", "box", "do", "final", "macro",
+    "override", "priv", "try", "typeof", "unsized", "virtual", "yield",
+];
+
+/// Whether `name` is a Rust keyword (so it cannot name a generated item or field).
+pub(crate) fn is_rust_keyword(name: &str) -> bool {
+    RUST_KEYWORDS.contains(&name)
+}
+
+/// The associated constants every generated model type has: a `const` whose upper-case name
+/// is one of them would be defined twice.
+const GENERATED_CONSTANTS: [&str; 7] = [
+    "COORDINATES",
+    "STATES",
+    "INPUTS",
+    "OUTPUTS",
+    "MULTIPLIERS",
+    "ANALYSIS",
+    "SOURCE",
+];
+
 impl Context<'_> {
-    /// Declare `name`; false (and an error) if it is taken or reserved.
+    /// Declare `name`; false (and an error) if it is taken or reserved. A reserved name is
+    /// still entered, poisoned, so that its uses add no "unknown name" errors.
     pub(super) fn declare(&mut self, name: &str, entity: Entity, span: Span) -> bool {
         if matches!(name, "pi" | "t") || FUNCTIONS.contains(&name) {
             self.error(
                 span,
                 format!("`{name}` is reserved (the constant pi, the time t, or a function): choose another name"),
             );
+            self.scope
+                .names
+                .entry(name.to_owned())
+                .or_insert((Entity::Poisoned, span));
             return false;
         }
         if self.scope.names.contains_key(name) {
@@ -46,6 +78,21 @@ impl Context<'_> {
                 }
                 None => self.int_expr(&b.value, &HashMap::new()),
             };
+            let upper = name.to_uppercase();
+            let clash = GENERATED_CONSTANTS.contains(&upper.as_str()).then(|| {
+                format!("`const {name}` would be the generated constant `{upper}`, which every model type already has: choose another name")
+            }).or_else(|| {
+                self.consts
+                    .iter()
+                    .find(|(other, _)| other.to_uppercase() == upper)
+                    .map(|(other, _)| format!("`const {name}` and `const {other}` would both be the generated constant `{upper}`: choose another name"))
+            });
+            if let Some(message) = clash {
+                self.error(b.name.span(), message);
+                self.declare(&name, Entity::Poisoned, b.name.span());
+                continue;
+            }
+            let overridden = overrides.contains_key(&name);
             match value {
                 Some(v) if (0..=MAX_SIZE).contains(&v) => {
                     if self.declare(&name, Entity::Const(v), b.name.span()) {
@@ -53,9 +100,14 @@ impl Context<'_> {
                     }
                 }
                 Some(v) => {
+                    let what = if overridden {
+                        format!("`const {name}` is overridden to {v}")
+                    } else {
+                        format!("`const {name}` is {v}")
+                    };
                     self.error(
                         b.value.span,
-                        format!("`const {name}` is {v}: sizes must lie in 0..={MAX_SIZE}"),
+                        format!("{what}: sizes must lie in 0..={MAX_SIZE}"),
                     );
                     self.declare(&name, Entity::Poisoned, b.name.span());
                 }
@@ -76,7 +128,7 @@ impl Context<'_> {
             self.error(
                 self.ast.name.span(),
                 format!(
-                    "`--const {k}=…` names no `const` of model `{}`: {hint}",
+                    "`const {k}` is overridden (`--const {k}=…`, or `const {k} = …` in `servo_model!`), but model `{}` declares no `const {k}`: {hint}",
                     self.ast.name
                 ),
             );
@@ -90,6 +142,14 @@ impl Context<'_> {
             };
             for b in bs {
                 let name = b.name.to_string();
+                if is_rust_keyword(&name) {
+                    self.error(
+                        b.name.span(),
+                        format!("`{name}` is a Rust keyword, and every parameter is a field of the generated struct: choose another name"),
+                    );
+                    self.declare(&name, Entity::Poisoned, b.name.span());
+                    continue;
+                }
                 let value = constant(&mut self.cas, &b.value, &mut self.diags);
                 let symbol = self.cas.symbol(&name);
                 if self.declare(&name, Entity::Parameter(symbol), b.name.span())
