@@ -1,56 +1,20 @@
-//! Checks of the analytic inverse of the undamped f-mass chain (tests/support/chain_analytic.rs,
-//! the reference of issue 8's f = 2 … 10 table) by independent methods, f = 2 … 10:
+//! The compiler's transfer function of models/chain.servo against the analytic chain of
+//! servo-seed (`servo_seed::references::chain`, Eq. 4.69 generalized to f masses by the
+//! continuant of det(M s² + K), whose own checks against the elimination of Eqs. 4.70–4.74
+//! and the closed forms are in seed/tests/chain.rs):
 //!
-//! 1. the recursive elimination (Eqs. 4.70–4.74) against 1/G(s), exactly: the operator of F
-//!    equals D_f(d/dt)/k^{f−1} coefficient by coefficient, D_f = det(M s² + K) by the
-//!    bottom-up continuant, and both equal the closed form Σ_j C(f+j, 2j) k^{f−j} m^j s^{2j};
-//!    for equal (Table 5) and for distinct masses and springs;
-//! 2. the values in time at a few t, the statics at both ends, ẋ against a difference
-//!    quotient of x;
-//! 3. the equations of motion from the model's energies (M, K by polarization of T and V),
-//!    exactly: every row of M ẍ + K x − e_f F vanishes as an operator on z_d;
-//! 4. G(s) numerically (Gaussian elimination on M s² + K) at a few real s;
-//! 5. servo_model::transfer_function of models/chain.servo, f = 2 … 6, exactly;
-//! 6. a forward simulation: RK4 on M ẍ + K x = e_f F_analytic(t) from rest reproduces
-//!    x_1 = z_d and the reference x_i, ẋ_i.
+//! 1. undamped, f = 2 … 6: G(s) = k^{f−1} / D_f(s), exactly;
+//! 2. damped (d = 1), f = 2 … 5: G(s) = (k + d s)^{f−1} / det(M s² + D s + K), exactly.
 //!
-//! `cargo test -p models --test chain_analytic -- --nocapture` prints D_f and the errors.
-
-#![allow(clippy::needless_range_loop)]
-
-#[path = "support/chain_analytic.rs"]
-mod chain_analytic;
+//! `cargo test -p models --test chain_analytic -- --nocapture` prints the G(s).
 
 use std::collections::HashMap;
 
-use chain_analytic::*;
-use servo_runtime::Trajectory;
-
-const FS: std::ops::RangeInclusive<usize> = 2..=10;
-
-fn q(n: i128) -> Q {
-    Q::int(n)
-}
-
-fn close(a: f64, b: f64, rel: f64) -> bool {
-    (a - b).abs() <= rel * a.abs().max(b.abs()).max(1.0)
-}
-
-/// Distinct masses and springs, so that a swapped index shows: integers for any f, and
-/// rationals (tenths) for small f.
-fn distinct(f: usize, rational: bool) -> (Vec<Q>, Vec<Q>) {
-    if rational {
-        (
-            (0..f).map(|i| Q::new(8 + 3 * i as i128, 10)).collect(),
-            (0..f).map(|i| Q::new(60 - 7 * i as i128, 10)).collect(),
-        )
-    } else {
-        (
-            (0..f).map(|i| q(1 + (i as i128 * 2) % 3)).collect(),
-            (0..f).map(|i| q(2 + (i as i128 * 5) % 6)).collect(),
-        )
-    }
-}
+use servo_seed::experiments::CHAIN;
+use servo_seed::experiments::chain::TABLE_5;
+use servo_seed::poly;
+use servo_seed::rational::Q;
+use servo_seed::references::chain::{closed_form_damped, pole_polynomial};
 
 fn polynomial_text(c: &[Q]) -> String {
     let mut terms = Vec::new();
@@ -60,209 +24,11 @@ fn polynomial_text(c: &[Q]) -> String {
         }
         terms.push(match j {
             0 => format!("{cj}"),
-            _ if *cj == q(1) => format!("s^{j}"),
+            _ if *cj == Q::int(1) => format!("s^{j}"),
             _ => format!("{cj} s^{j}"),
         });
     }
     terms.join(" + ")
-}
-
-#[test]
-fn elimination_equals_one_over_g_exactly() {
-    eprintln!("D_f(s) = det(M s² + K), m = 1, k = 5; G(s) = 5^(f−1) / D_f(s):");
-    for f in FS {
-        let (m, k) = (vec![q(M); f], vec![q(K); f]);
-        let inv = elimination(&m, &k);
-        let den = pole_polynomial(&m, &k);
-        eprintln!("  D_{f} = {}", polynomial_text(&den));
-
-        // Shapes: x_i of order 2(i − 1), F of order 2f (relative degree 2f), even powers only.
-        for (i, xi) in inv.x.iter().enumerate() {
-            assert_eq!(
-                xi.len(),
-                2 * i + 1,
-                "f = {f}: x_{} has order {}",
-                i + 1,
-                2 * i
-            );
-            assert_eq!(xi[0], q(i as i128 + 1), "f = {f}: statics x_i = i z");
-            assert_ne!(*xi.last().unwrap(), q(0));
-        }
-        assert_eq!(inv.force.len(), 2 * f + 1);
-        assert_eq!(den.len(), 2 * f + 1, "deg D_f = 2f");
-        for j in (1..=2 * f).step_by(2) {
-            assert!(inv.force[j].is_zero() && den[j].is_zero(), "odd power {j}");
-        }
-        // Method 1 = method 2, coefficient by coefficient.
-        assert_eq!(inv.force, force_from_transfer_function(&m, &k), "f = {f}");
-        assert_eq!(zero_polynomial(&k), q(K).pow(f as u32 - 1));
-        // Both = the closed form; leading coefficient m^f / k^{f−1}, constant k.
-        assert_eq!(den, closed_form(f, q(M), q(K)), "f = {f}: closed form");
-        assert_eq!(
-            inv.force[2 * f],
-            q(M).pow(f as u32) / q(K).pow(f as u32 - 1)
-        );
-        assert_eq!(inv.force[0], q(K));
-
-        // Distinct parameters: integers for every f, tenths up to f = 6.
-        for rational in [false, true] {
-            if rational && f > 6 {
-                continue;
-            }
-            let (m, k) = distinct(f, rational);
-            let inv = elimination(&m, &k);
-            assert_eq!(
-                inv.force,
-                force_from_transfer_function(&m, &k),
-                "f = {f}, distinct (rational: {rational}) m = {m:?}, k = {k:?}"
-            );
-            // det M = Π m_i leads; det K = Π k_i (statics: F = k_1 z) ends.
-            let den = pole_polynomial(&m, &k);
-            assert_eq!(den[2 * f], m.iter().fold(q(1), |r, x| r * *x));
-            assert_eq!(den[0], k.iter().fold(q(1), |r, x| r * *x));
-        }
-    }
-    // Eq. 4.69 with distinct parameters: m1 m2 s⁴ + (m1 k2 + m2 k1 + m2 k2) s² + k1 k2.
-    let (m1, m2, k1, k2) = (Q::new(13, 10), Q::new(7, 10), q(4), Q::new(13, 2));
-    let den = pole_polynomial(&[m1, m2], &[k1, k2]);
-    assert_eq!(
-        den,
-        [k1 * k2, q(0), m1 * k2 + m2 * k1 + m2 * k2, q(0), m1 * m2]
-    );
-}
-
-#[test]
-fn equations_of_motion_from_the_energies_hold_exactly() {
-    for f in FS {
-        for (m, k) in [
-            (vec![q(M); f], vec![q(K); f]),
-            distinct(f, false),
-            distinct(f.min(6), true),
-        ] {
-            let f = m.len();
-            let (mm, kk) = energies(&m, &k);
-            // The model file's energies give M = diag(m_i) and the tridiagonal K.
-            for r in 0..f {
-                for c in 0..f {
-                    let m_rc = if r == c { m[r] } else { q(0) };
-                    let k_rc = if r == c {
-                        k[r] + if r + 1 < f { k[r + 1] } else { q(0) }
-                    } else if c == r + 1 {
-                        -k[c]
-                    } else if r == c + 1 {
-                        -k[r]
-                    } else {
-                        q(0)
-                    };
-                    assert_eq!(mm[r][c], m_rc, "f = {f}: M[{r}][{c}]");
-                    assert_eq!(kk[r][c], k_rc, "f = {f}: K[{r}][{c}]");
-                }
-            }
-            let inv = elimination(&m, &k);
-            for (r, row) in eom_residuals(&m, &k, &inv).iter().enumerate() {
-                assert!(
-                    trim(row).is_empty(),
-                    "f = {f}: row {} of M ẍ + K x − e_f F = {row:?}",
-                    r + 1
-                );
-            }
-            // The f64 recursion rounds the exact one.
-            let mf: Vec<f64> = to_f64s(&m);
-            let kf: Vec<f64> = to_f64s(&k);
-            let inv64 = elimination(&mf, &kf);
-            for (a, b) in inv64.force.iter().zip(to_f64s(&inv.force)) {
-                assert!(close(*a, b, 1e-13), "f = {f}: f64 {a} vs exact {b}");
-            }
-        }
-    }
-}
-
-#[test]
-fn values_in_time() {
-    let ts = [0.0, 0.7, 2.9, 6.1, 7.5, 10.3, 13.8, 15.0];
-    for f in FS {
-        for s in [2 * f, 2 * f + 3] {
-            let r = Reference::new(f, s);
-            // Method 2 in f64: F = D_f(d/dt) z_d / k^{f−1}.
-            let den = to_f64s(&pole_polynomial(&vec![q(M); f], &vec![q(K); f]));
-            let scale = (K as f64).powi(f as i32 - 1);
-            let mut f_max: f64 = 0.0;
-            for &t in &ts {
-                let d = r.derivatives(t);
-                let a = r.at(t);
-                let b = apply(&den, &d, 0) / scale;
-                assert!(
-                    close(a.force, b, 1e-13),
-                    "f = {f}, s = {s}, t = {t}: F = {} vs D_f(d/dt) z / k^(f−1) = {b}",
-                    a.force
-                );
-                assert_eq!(a.x[0], d[0], "x_1 = z_d");
-                assert_eq!(a.v[0], d[1], "ẋ_1 = ż_d");
-                f_max = f_max.max(a.force.abs());
-                // ẋ against a fourth-order central difference of x (checks the derivative
-                // shift).
-                if t > 0.0 && t < 15.0 {
-                    let h = 1e-3;
-                    let x = |dt: f64| r.at(t + dt).x;
-                    let (p2, p1, m1, m2) = (x(2.0 * h), x(h), x(-h), x(-2.0 * h));
-                    for i in 0..f {
-                        let fd = (-p2[i] + 8.0 * p1[i] - 8.0 * m1[i] + m2[i]) / (12.0 * h);
-                        assert!(
-                            (fd - a.v[i]).abs() <= 1e-6 * (1.0 + a.v[i].abs()),
-                            "f = {f}, t = {t}: ẋ_{} = {} vs difference {fd}",
-                            i + 1,
-                            a.v[i]
-                        );
-                    }
-                }
-            }
-            // At rest at both ends: x_i = i z, ẋ = 0, F = k z (the wall spring holds the
-            // whole chain: k (x_f − x_{f−1}) = k z).
-            for (t, z) in [(0.0, Z0), (15.0, Z1)] {
-                let a = r.at(t);
-                for i in 0..f {
-                    assert!(
-                        close(a.x[i], (i + 1) as f64 * z, 1e-13),
-                        "f = {f}, x_{}",
-                        i + 1
-                    );
-                    assert_eq!(a.v[i], 0.0);
-                }
-                assert!(close(a.force, K as f64 * z, 1e-13));
-            }
-            if s == 2 * f {
-                // On a fine grid: the largest input and the largest x_f (≈ 2f at the end).
-                let grid = (0..=1500).map(|n| r.at(n as f64 * 0.01));
-                let (fm, xm) = grid.fold((0.0f64, 0.0f64), |(fm, xm), a| {
-                    (fm.max(a.force.abs()), xm.max(a.x[f - 1].abs()))
-                });
-                eprintln!(
-                    "f = {f:2}, s = {s:2}: max_t |F| = {fm:.6} N, max_t |x_f| = {xm:.6} m \
-                     (sample times: {f_max:.6} N)"
-                );
-            }
-        }
-    }
-}
-
-#[test]
-fn one_over_g_numerically() {
-    for f in FS {
-        for (m, k) in [(vec![q(M); f], vec![q(K); f]), distinct(f, false)] {
-            let inv = elimination(&m, &k);
-            let (mf, kf) = (to_f64s(&m), to_f64s(&k));
-            let c = to_f64s(&inv.force);
-            for s in [0.0, 0.4, 1.1, 2.7, 5.0] {
-                let g = transfer_function_at(&mf, &kf, s);
-                assert!(
-                    close(poly_at(&c, s), 1.0 / g, 1e-11),
-                    "f = {f}, s = {s}: {} vs 1/G = {}",
-                    poly_at(&c, s),
-                    1.0 / g
-                );
-            }
-        }
-    }
 }
 
 /// G(s) from the compiler (servo-model/src/analysis.rs) for the model file at its defaults
@@ -270,12 +36,11 @@ fn one_over_g_numerically() {
 /// in exact rationals (G is defined up to a common factor).
 #[test]
 fn servo_model_transfer_function_agrees() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/chain.servo");
-    let src = std::fs::read_to_string(path).unwrap();
+    let (path, src) = (CHAIN.path, CHAIN.source);
     for f in 2..=6 {
         let consts: HashMap<String, i64> = [("f".to_string(), f as i64)].into();
-        let mut models = servo_model::compile_source(&src, &consts)
-            .unwrap_or_else(|d| panic!("{}", d.render(path, &src)));
+        let mut models = servo_model::compile_source(src, &consts)
+            .unwrap_or_else(|d| panic!("{}", d.render(path, src)));
         let model = models.remove(0);
         let all: Vec<&str> = model.parameters().iter().map(|p| p.name.as_str()).collect();
         let tf = servo_model::analysis::transfer_function(&model, &all)
@@ -288,10 +53,10 @@ fn servo_model_transfer_function_agrees() {
                 .unwrap_or_else(|| panic!("f = {f}: coefficient {} not a number", tf.cas.print(e)));
             Q::parse(&r.to_string()).unwrap_or_else(|| panic!("f = {f}: cannot read {r}"))
         };
-        let num: Vec<Q> = trim(&tf.numerator.iter().map(|e| exact(*e)).collect::<Vec<_>>());
-        let den: Vec<Q> = trim(&tf.denominator.iter().map(|e| exact(*e)).collect::<Vec<_>>());
-        let d_f = pole_polynomial(&vec![q(M); f], &vec![q(K); f]);
-        let kf1 = q(K).pow(f as u32 - 1);
+        let num: Vec<Q> = poly::trim(&tf.numerator.iter().map(|e| exact(*e)).collect::<Vec<_>>());
+        let den: Vec<Q> = poly::trim(&tf.denominator.iter().map(|e| exact(*e)).collect::<Vec<_>>());
+        let d_f = pole_polynomial(&vec![TABLE_5.m; f], &vec![TABLE_5.k; f]);
+        let kf1 = TABLE_5.k.pow(f as u32 - 1);
         assert_eq!(num.len(), 1, "f = {f}: G(s) = {shown}: constant numerator");
         assert_eq!(den.len(), 2 * f + 1, "f = {f}: G(s) = {shown}: degree 2f");
         for j in 0..=2 * f {
@@ -307,104 +72,14 @@ fn servo_model_transfer_function_agrees() {
     }
 }
 
-/// RK4 on M ẍ = e_f F(t) − K x (M, K from the energies) with the analytic F, from rest.
-#[test]
-fn forward_simulation_reproduces_the_reference() {
-    let h = 2e-3;
-    let steps = (TF / h).round() as usize;
-    for f in FS {
-        let r = Reference::new(f, 2 * f);
-        let (mm, kk) = energies(&vec![q(M); f], &vec![q(K); f]);
-        let minv: Vec<f64> = (0..f).map(|i| 1.0 / mm[i][i].to_f64()).collect();
-        let kk: Vec<Vec<f64>> = kk.iter().map(|row| to_f64s(row)).collect();
-        let rhs = |t: f64, y: &[f64]| -> Vec<f64> {
-            // y = [x, v]
-            let force = r.force_at(t);
-            let mut out = vec![0.0; 2 * f];
-            for i in 0..f {
-                out[i] = y[f + i];
-                let mut a = if i == f - 1 { force } else { 0.0 };
-                for c in 0..f {
-                    a -= kk[i][c] * y[c];
-                }
-                out[f + i] = minv[i] * a;
-            }
-            out
-        };
-        let mut y = vec![0.0; 2 * f];
-        let (mut ex, mut ev) = (0.0f64, 0.0f64);
-        for n in 0..steps {
-            let t = n as f64 * h;
-            let k1 = rhs(t, &y);
-            let y2: Vec<f64> = (0..2 * f).map(|i| y[i] + 0.5 * h * k1[i]).collect();
-            let k2 = rhs(t + 0.5 * h, &y2);
-            let y3: Vec<f64> = (0..2 * f).map(|i| y[i] + 0.5 * h * k2[i]).collect();
-            let k3 = rhs(t + 0.5 * h, &y3);
-            let y4: Vec<f64> = (0..2 * f).map(|i| y[i] + h * k3[i]).collect();
-            let k4 = rhs(t + h, &y4);
-            for i in 0..2 * f {
-                y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-            }
-            let a = r.at(t + h);
-            for i in 0..f {
-                ex = ex.max((y[i] - a.x[i]).abs());
-                ev = ev.max((y[f + i] - a.v[i]).abs());
-            }
-        }
-        eprintln!(
-            "f = {f:2}: RK4 h = {h}: max |x − x_ref| = {ex:.2e} m, max |ẋ − ẋ_ref| = {ev:.2e} m/s"
-        );
-        // x reaches 2f m; RK4's error at h = 2e-3 is far below 1e-8 of it.
-        assert!(ex <= 1e-8 && ev <= 1e-8, "f = {f}: {ex:e}, {ev:e}");
-    }
-}
-
-// ---- the damped chain (d > 0, not flat: the reference for measuring orders) ---------------
-
-#[test]
-fn damped_pole_polynomial_closed_form_and_eq_4_68() {
-    for f in FS {
-        for (m, d, k) in [(q(1), q(1), q(5)), (q(2), Q::new(1, 2), q(3))] {
-            let den = pole_polynomial_damped(&vec![m; f], &vec![d; f], &vec![k; f]);
-            assert_eq!(
-                den,
-                closed_form_damped(f, m, d, k),
-                "f = {f}, m = {m}, d = {d}, k = {k}"
-            );
-        }
-        // d = 0 is the undamped D_f.
-        let den0 = pole_polynomial_damped(&vec![q(M); f], &vec![q(0); f], &vec![q(K); f]);
-        assert_eq!(den0, pole_polynomial(&vec![q(M); f], &vec![q(K); f]));
-    }
-    // Eq. 4.68 (read with a_3 s^3; see servo-model/tests/analysis_seed.rs).
-    let (m1, m2, d1, d2, k1, k2) = (
-        Q::new(13, 10),
-        Q::new(7, 10),
-        Q::new(1, 3),
-        q(2),
-        q(4),
-        q(6),
-    );
-    let den = pole_polynomial_damped(&[m1, m2], &[d1, d2], &[k1, k2]);
-    assert_eq!(
-        den,
-        [
-            k1 * k2,
-            d1 * k2 + d2 * k1,
-            m1 * k2 + m2 * k1 + m2 * k2 + d1 * d2,
-            m1 * d2 + m2 * d1 + m2 * d2,
-            m1 * m2
-        ]
-    );
-}
-
 /// servo_model's G(s) of models/chain.servo with d = 1: (k + d s)^{f−1} / D_f, exactly.
 #[test]
 fn damped_servo_model_transfer_function_agrees() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/chain.servo");
-    let src = std::fs::read_to_string(path)
-        .unwrap()
-        .replace("d = 0.0", "d = 1.0");
+    assert!(
+        CHAIN.source.contains("d = 0.0"),
+        "chain.servo: the damper default moved"
+    );
+    let src = CHAIN.source.replace("d = 0.0", "d = 1.0");
     for f in 2..=5 {
         let consts: HashMap<String, i64> = [("f".to_string(), f as i64)].into();
         let model = servo_model::compile_source(&src, &consts)
@@ -416,68 +91,17 @@ fn damped_servo_model_transfer_function_agrees() {
         let exact = |e| -> Q { Q::parse(&tf.cas.as_number(e).unwrap().to_string()).unwrap() };
         let num: Vec<Q> = tf.numerator.iter().map(|e| exact(*e)).collect();
         let den: Vec<Q> = tf.denominator.iter().map(|e| exact(*e)).collect();
-        let mut zeros = vec![q(1)];
+        let mut zeros = vec![Q::int(1)];
         for _ in 1..f {
-            zeros = poly_mul(&zeros, &[q(K), q(1)]);
+            zeros = poly::mul(&zeros, &[TABLE_5.k, Q::int(1)]);
         }
-        let d_f = closed_form_damped(f, q(M), q(1), q(K));
+        let d_f = closed_form_damped(f, TABLE_5.m, Q::int(1), TABLE_5.k);
         // num / den = zeros / d_f  ⇔  num · d_f = zeros · den.
         assert_eq!(
-            trim(&poly_mul(&num, &d_f)),
-            trim(&poly_mul(&zeros, &den)),
+            poly::trim(&poly::mul(&num, &d_f)),
+            poly::trim(&poly::mul(&zeros, &den)),
             "f = {f}: G(s) = {shown}"
         );
         eprintln!("f = {f}, d = 1: servo_model G(s) = {shown}");
-    }
-}
-
-/// RK4 on M ẍ + D ẋ + K x = e_f F(t) with the analytic damped F from rest: x_1 = z_d.
-#[test]
-fn damped_forward_simulation_reproduces_z() {
-    let (m, d, k) = (1.0, 1.0, 5.0);
-    let h = 5e-3;
-    let steps = (TF / h).round() as usize;
-    for f in 2..=5 {
-        let traj = reference_trajectory(f, 2 * f);
-        let (_, kk) = energies(&vec![q(M); f], &vec![q(K); f]);
-        let kk: Vec<Vec<f64>> = kk.iter().map(|row| to_f64s(row)).collect(); // k T
-        let rhs = |t: f64, y: &[f64]| -> Vec<f64> {
-            let force = damped_force(f, m, d, k, &traj, t);
-            let mut out = vec![0.0; 2 * f];
-            for i in 0..f {
-                out[i] = y[f + i];
-                let mut acc = if i == f - 1 { force } else { 0.0 };
-                for c in 0..f {
-                    acc -= kk[i][c] * (y[c] + d / k * y[f + c]); // K x + (d/k) K ẋ
-                }
-                out[f + i] = acc / m;
-            }
-            out
-        };
-        let mut y = vec![0.0; 2 * f];
-        let mut ez = 0.0f64;
-        let mut zd = vec![0.0; 2];
-        for n in 0..steps {
-            let t = n as f64 * h;
-            let k1 = rhs(t, &y);
-            let y2: Vec<f64> = (0..2 * f).map(|i| y[i] + 0.5 * h * k1[i]).collect();
-            let k2 = rhs(t + 0.5 * h, &y2);
-            let y3: Vec<f64> = (0..2 * f).map(|i| y[i] + 0.5 * h * k2[i]).collect();
-            let k3 = rhs(t + 0.5 * h, &y3);
-            let y4: Vec<f64> = (0..2 * f).map(|i| y[i] + h * k3[i]).collect();
-            let k4 = rhs(t + h, &y4);
-            for i in 0..2 * f {
-                y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-            }
-            traj.derivatives(t + h, &mut zd);
-            ez = ez.max((y[0] - zd[0]).abs()).max((y[f] - zd[1]).abs());
-        }
-        // Not flat: at t_f the internal dynamics have not come to rest, F(t_f) ≠ k z_d(t_f).
-        let f_end = damped_force(f, m, d, k, &traj, TF);
-        eprintln!(
-            "damped f = {f}: RK4 h = {h}: max |x_1 − z_d|, |ẋ_1 − ż_d| = {ez:.2e}; F(15 s) − k z = {:.3e} N",
-            f_end - k * Z1
-        );
-        assert!(ez <= 1e-9, "f = {f}: {ez:e}");
     }
 }

@@ -1,8 +1,9 @@
 //! Issue 8: the undamped f-mass chain (models/chain.servo, m = 1 kg, k = 5 N/m, d = 0; the
 //! original inverse model has index 2f + 1, up to 21) in the `extended` formulation (index 1
 //! by minimal extension), f = 2 … 10, solved at Δt = 0.01 s by BDF5 and 3-stage Radau IIA,
-//! against the analytic flat inverse of tests/support/chain_analytic.rs (the elimination of
-//! Eqs. 4.70–4.74, checked against 1/G(s) in tests/chain_analytic.rs).
+//! against the analytic flat inverse of servo-seed (`servo_seed::experiments::chain::
+//! reference`, the elimination of Eqs. 4.70–4.74, checked against 1/G(s) in
+//! seed/tests/chain.rs): the long-chain experiment of `servo paper`.
 //!
 //! The reference is the seed's (Sect. 4.3): z_d from 0 to 2 m in 15 s, smoothstep with
 //! s = 2f (F continuous); the run covers the whole transition, 0 ≤ t ≤ 15 s, where z_d is one
@@ -17,7 +18,7 @@
 //! is exact to rounding at every Δt and shows no order
 //! (`extended_flat_chain_f3_is_exact_at_every_step`). The orders are measured on the damped
 //! chain instead (d = 1, f = 3: two differential unknowns for the internal dynamics), against
-//! the exact `chain_analytic::damped_force` (`extended_damped_chain_orders_f3`).
+//! the exact `servo_seed::references::chain::damped_force` (`extended_damped_chain_orders_f3`).
 //!
 //! The harness itself is exercised on an existing form by
 //! `harness_reproduces_implicit_euler_on_the_substituted_form`.
@@ -27,22 +28,20 @@
 
 #![allow(clippy::needless_range_loop)]
 
-#[path = "support/chain_analytic.rs"]
-mod chain_analytic;
-
 use std::collections::HashMap;
 use std::time::Instant;
 
-use chain_analytic::Reference;
 use servo_model::FormulationKind;
 use servo_runtime::tape::TapeDae;
 use servo_runtime::{Dae, Method, Schedule, Smoothstep, Trajectory, integrate};
+use servo_seed::experiments::CHAIN;
+use servo_seed::experiments::chain::{
+    LONG_CHAIN_DT as DT, LONG_CHAIN_MASSES, T_END, TABLE_5, reference, trajectory,
+};
+use servo_seed::references::chain::{Reference, damped_force};
 
-/// Issue 8's step and bound.
-const DT: f64 = 0.01;
+/// Issue 8's bound.
 const BOUND: f64 = 1e-6;
-/// The whole transition of z_d.
-const T_END: f64 = chain_analytic::TF;
 
 /// models/chain.servo with `const f`, in form `kind`, as a run-time tape.
 fn chain_tape(f: usize, kind: FormulationKind) -> Result<TapeDae, String> {
@@ -51,8 +50,8 @@ fn chain_tape(f: usize, kind: FormulationKind) -> Result<TapeDae, String> {
 
 /// The same with the damper default `d = 0.0` of the file replaced by `d`.
 fn chain_tape_damped(f: usize, kind: FormulationKind, d: Option<&str>) -> Result<TapeDae, String> {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/chain.servo");
-    let mut src = std::fs::read_to_string(path).map_err(|e| e.to_string())?;
+    let path = CHAIN.path;
+    let mut src = CHAIN.source.to_owned();
     if let Some(d) = d {
         assert!(
             src.contains("d = 0.0"),
@@ -172,7 +171,7 @@ fn slope(e1: f64, e2: f64, dt1: f64, dt2: f64) -> f64 {
 #[test]
 fn harness_reproduces_implicit_euler_on_the_substituted_form() {
     let f = 2;
-    let r = Reference::new(f, 2 * f);
+    let r = reference(f);
     let tape = chain_tape(f, FormulationKind::Substituted).expect("substituted f = 2");
     for (method, lo, hi) in [
         (Method::ImplicitEuler, 0.8, 1.2),
@@ -210,8 +209,8 @@ fn extended_chain_f2_to_10_at_dt_0_01() {
         "f", "index", "N", "method", "e_max (rel)", "|F−F_a| [N]", "time"
     );
     let mut failures = Vec::new();
-    for f in 2..=10 {
-        let r = Reference::new(f, 2 * f);
+    for f in LONG_CHAIN_MASSES {
+        let r = reference(f);
         let t_build = Instant::now();
         let tape = chain_tape(f, kind).unwrap_or_else(|e| panic!("f = {f}: {e}"));
         let build = t_build.elapsed();
@@ -319,7 +318,7 @@ fn order_table(
 fn extended_flat_chain_f3_is_exact_at_every_step() {
     let kind = FormulationKind::Extended;
     let f = 3;
-    let r = Reference::new(f, 2 * f);
+    let r = reference(f);
     let tape = chain_tape(f, kind).expect("f = 3");
     let differential = tape.differential().iter().filter(|d| **d).count();
     eprintln!(
@@ -343,8 +342,8 @@ fn extended_flat_chain_f3_is_exact_at_every_step() {
 
 /// Measured orders on the damped f = 3 chain (d = 1 Ns/m: relative degree f + 1 = 4, the
 /// internal dynamics (D + k/d)² of the two zeros at −5, so the extended form keeps two
-/// differential unknowns), against the exact inverse `chain_analytic::damped_force`
-/// (checked in tests/chain_analytic.rs by a forward simulation), z_d as in the table
+/// differential unknowns), against the exact inverse `servo_seed`'s `damped_force`
+/// (checked in seed/tests/chain.rs by a forward simulation), z_d as in the table
 /// (s = 2f = 6). Asserted, on the pairs of steps with both errors above rounding (relative
 /// 1e-12; the floor measured is about 3e-14): the full order within 0.5 on the finest such
 /// pair (the asymptotic order; BDF5 approaches 5 from below: 3.4, 4.3, 4.6 from Δt = 0.12
@@ -353,15 +352,15 @@ fn extended_flat_chain_f3_is_exact_at_every_step() {
 fn extended_damped_chain_orders_f3() {
     let kind = FormulationKind::Extended;
     let f = 3;
-    let (m, d, k) = (1.0, 1.0, 5.0);
-    let traj = chain_analytic::reference_trajectory(f, 2 * f);
+    let (m, d, k) = (TABLE_5.m.to_f64(), 1.0, TABLE_5.k.to_f64());
+    let traj = trajectory(f);
     let tape = chain_tape_damped(f, kind, Some("1.0")).expect("damped f = 3");
     let differential = tape.differential().iter().filter(|x| **x).count();
     eprintln!(
         "extended form, damped f = {f}: {} unknowns, {differential} differential",
         tape.dimension()
     );
-    let exact = |t: f64| chain_analytic::damped_force(f, m, d, k, &traj, t);
+    let exact = |t: f64| damped_force(f, m, d, k, &traj, t);
     let floor = 1e-12;
     let table = order_table(
         &format!(

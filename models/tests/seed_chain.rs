@@ -1,25 +1,11 @@
 //! Seed Sect. 4.3 (Table 5, Fig. 14): the undamped chain of f = 2, 3, 4 masses (m = 1 kg,
 //! k = 5 N/m, d = 0), z_d from 0 to 2 m in 15 s (smoothstep with s = 2f, the relative degree),
 //! solved by implicit Euler in the original, projected and substituted forms, against the
-//! analytic inverse derived independently of the compiler by the recursive elimination of
-//! Eqs. 4.70–4.73 (tests/support/chain_analytic.rs, shared with tests/chain_analytic.rs, which
-//! checks it against 1/G(s) for f = 2 … 10, and tests/extended_chain.rs).
-//!
-//! The derivation. Mass i (1 ≤ i < f): m_i ẍ_i = −k_i (x_i − x_{i−1}) + k_{i+1} (x_{i+1} − x_i)
-//! with x_0 ≡ 0 (k_1 is the wall spring); the last mass: m_f ẍ_f = −k_f (x_f − x_{f−1}) + F;
-//! the output z = x_1. Solving the equation of mass i for x_{i+1} gives
-//!   x_{i+1} = x_i + (m_i ẍ_i + k_i (x_i − x_{i−1})) / k_{i+1}
-//! (Eq. 4.71 for i = 1), so by induction every x_i is a polynomial in D² applied to z; the last
-//! equation gives F = m_f ẍ_f + k_f (x_f − x_{f−1}), a combination of z, z̈, …, z^(2f)
-//! (Eq. 4.74 for f = 2). An operator is a coefficient vector `c`, `c[j]` multiplying z^(j)
-//! (only even j occur).
-//!
-//! By hand, with equal m and k and a = m/k, the recursion gives
-//!   f = 2: x_2 = 2 + a D²,                  F/k = 1 + 3a D² + a² D⁴,
-//!   f = 3: x_3 = 3 + 4a D² + a² D⁴,         F/k = 1 + 6a D² + 5a² D⁴ + a³ D⁶,
-//!   f = 4: x_4 = 4 + 10a D² + 6a² D⁴ + a³ D⁶, F/k = 1 + 10a D² + 15a² D⁴ + 7a³ D⁶ + a⁴ D⁸,
-//! i.e. F/k = Σ_j C(f + j, 2j) a^j D^(2j); for f = 2 that is (m² s⁴ + 3km s² + k²)/k, the
-//! denominator over the numerator of G(s) in Eq. 4.69 with m_i = m, k_i = k.
+//! analytic inverse of servo-seed (`servo_seed::experiments::chain::reference`: the recursive
+//! elimination of Eqs. 4.70–4.73, derived independently of the compiler and checked against
+//! Eq. 4.74 for f = 2, the hand forms for f = 3, 4 and 1/G(s) in seed/tests/chain.rs). The
+//! experiment (masses, forms, step sizes) is `servo_seed::experiments::chain`'s Fig. 14, the
+//! one `servo paper` runs.
 //!
 //! What the seed reports and this test asserts (Fig. 14): first order for every form and f;
 //! e_max ≈ 0.06 N for f = 4 at Δt = 0.1 in the original form; the projected and substituted
@@ -34,129 +20,26 @@
 // Index loops read like the linear algebra they implement.
 #![allow(clippy::needless_range_loop)]
 
-#[path = "support/chain_analytic.rs"]
-mod chain_analytic;
-
 use std::collections::HashMap;
 use std::time::Instant;
 
-use chain_analytic::{
-    apply, binomial, elimination, elimination_equal, poly_at, transfer_function_at,
-};
 use servo_model::FormulationKind;
 use servo_runtime::tape::TapeDae;
-use servo_runtime::{Dae, Method, Schedule, Smoothstep, Trajectory, integrate};
-
-const M: f64 = 1.0;
-const K: f64 = 5.0;
-const T_END: f64 = 15.0;
-const STEPS: [f64; 5] = [0.1, 0.05, 0.02, 0.01, 0.005];
-
-fn close(a: f64, b: f64, rel: f64) -> bool {
-    (a - b).abs() <= rel * (1.0 + a.abs().max(b.abs()))
-}
-
-#[test]
-fn analytic_inverse_matches_eq_4_74_the_hand_forms_and_the_transfer_function() {
-    // Eq. 4.74 for f = 2 with distinct parameters (so that a swapped index shows):
-    // F = m1 m2/k2 z⁗ + (k1 + k2) m2/k2 ẍ1 − k2 (x1 − x2), x2 from Eq. 4.71.
-    let (m1, m2, k1, k2) = (1.3, 0.7, 4.0, 6.5);
-    let inv = elimination(&[m1, m2], &[k1, k2]);
-    let (x, force) = (inv.x, inv.force);
-    for d in [[0.3, 0.0, -1.2, 0.0, 2.5], [1.7, 0.0, 0.4, 0.0, -0.9]] {
-        let (z, zdd, z4) = (d[0], d[2], d[4]);
-        let x2 = (m1 * zdd + (k1 + k2) * z) / k2; // Eq. 4.71
-        assert!(close(apply(&x[1], &d, 0), x2, 1e-14), "x2 against Eq. 4.71");
-        let eq_4_74 = m1 * m2 / k2 * z4 + (k1 + k2) * m2 / k2 * zdd - k2 * (z - x2);
-        assert!(
-            close(apply(&force, &d, 0), eq_4_74, 1e-14),
-            "F against Eq. 4.74"
-        );
-    }
-    // k2 F is the denominator of Eq. 4.69: m1 m2 s⁴ + (m1 k2 + m2 k1 + m2 k2) s² + k1 k2.
-    let den = [k1 * k2, m1 * k2 + m2 * k1 + m2 * k2, m1 * m2];
-    for j in 0..3 {
-        assert!(
-            close(k2 * force[2 * j], den[j], 1e-14),
-            "Eq. 4.69, s^{}",
-            2 * j
-        );
-    }
-
-    // Equal parameters (Table 5): the hand forms of the module comment.
-    let a = M / K;
-    let inv = elimination_equal(2, M, K);
-    let (x, force) = (inv.x, inv.force);
-    assert_eq!(x[1].len(), 3);
-    assert!(close(x[1][0], 2.0, 1e-15) && x[1][1] == 0.0 && close(x[1][2], a, 1e-15));
-    let hand_f2 = [K * K, 3.0 * K * M, M * M]; // (m² s⁴ + 3km s² + k²) / k
-    for j in 0..3 {
-        assert!(
-            close(force[2 * j], hand_f2[j] / K, 1e-15),
-            "f = 2, s^{}",
-            2 * j
-        );
-    }
-    let hand_last = [
-        vec![3.0, 4.0 * a, a * a],
-        vec![4.0, 10.0 * a, 6.0 * a * a, a * a * a],
-    ];
-    for (f, last) in [(3usize, &hand_last[0]), (4, &hand_last[1])] {
-        let inv = elimination_equal(f, M, K);
-        let (x, force) = (inv.x, inv.force);
-        assert_eq!(x[f - 1].len(), 2 * last.len() - 1);
-        for j in 0..last.len() {
-            assert!(
-                close(x[f - 1][2 * j], last[j], 1e-14),
-                "f = {f}: x_f, s^{}",
-                2 * j
-            );
-        }
-        assert_eq!(
-            force.len(),
-            2 * f + 1,
-            "F has z … z^(2f): relative degree 2f"
-        );
-        for j in 0..=f {
-            let hand = K * binomial((f + j) as u64, 2 * j as u64) as f64 * a.powi(j as i32);
-            assert!(close(force[2 * j], hand, 1e-14), "f = {f}: F, s^{}", 2 * j);
-        }
-        // Statics: x_i = i z (mass 2 travels twice the distance of mass 1, Fig. 13).
-        for (i, xi) in x.iter().enumerate() {
-            assert!(close(xi[0], (i + 1) as f64, 1e-14));
-        }
-    }
-
-    // F = G(s)⁻¹ z: the coefficient polynomial of F at s equals 1/G(s), for equal and for
-    // distinct parameters.
-    for f in 2..=4 {
-        let distinct_m: Vec<f64> = (0..f).map(|i| 0.8 + 0.3 * i as f64).collect();
-        let distinct_k: Vec<f64> = (0..f).map(|i| 6.0 - 0.7 * i as f64).collect();
-        for (m, k) in [(vec![M; f], vec![K; f]), (distinct_m, distinct_k)] {
-            let force = elimination(&m, &k).force;
-            for s in [0.0, 0.4, 1.1, 2.7] {
-                let g = transfer_function_at(&m, &k, s);
-                assert!(
-                    close(poly_at(&force, s), 1.0 / g, 1e-12),
-                    "f = {f}, s = {s}: {} vs 1/G = {}",
-                    poly_at(&force, s),
-                    1.0 / g
-                );
-            }
-        }
-    }
-}
+use servo_runtime::{Dae, Method, Schedule, Trajectory, integrate};
+use servo_seed::experiments::CHAIN;
+use servo_seed::experiments::chain::{
+    FIG_14_FORMULATIONS, FIG_14_MASSES, FIG_14_STEPS as STEPS, T_END, reference,
+};
+use servo_seed::poly::apply;
 
 // ---------------------------------------------------------------------------------------
 // The inverse model solved by implicit Euler.
 
 /// The tape of the chain of `f` masses (models/chain.servo with `--const f=...`).
 fn chain_tape(f: usize, kind: FormulationKind) -> TapeDae {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/chain.servo");
-    let src = std::fs::read_to_string(path).unwrap();
     let consts: HashMap<String, i64> = [("f".to_string(), f as i64)].into();
-    let mut models = servo_model::compile_source(&src, &consts)
-        .unwrap_or_else(|d| panic!("{}", d.render(path, &src)));
+    let mut models = servo_model::compile_source(CHAIN.source, &consts)
+        .unwrap_or_else(|d| panic!("{}", d.render(CHAIN.path, CHAIN.source)));
     servo_model::tape(&models.remove(0), kind).unwrap()
 }
 
@@ -254,8 +137,8 @@ impl Run {
 /// e_max = max_t |F(t) − F_exact(t)| (Eq. 4.20) over the steps t_n = n Δt in (0, 15], and
 /// κ_∞ of the Newton matrix at the consistent initial values.
 fn solve(f: usize, kind: FormulationKind, dt: f64) -> Solved {
-    let traj = Smoothstep::new(0.0, 2.0, 0.0, T_END, 2 * f).unwrap();
-    let force = elimination_equal(f, M, K).force;
+    let reference = reference(f);
+    let (traj, force) = (reference.traj, &reference.force);
     let dae = boxed(f, kind);
     let kn = dae.known_len();
     let u = (0..dae.dimension())
@@ -274,7 +157,7 @@ fn solve(f: usize, kind: FormulationKind, dt: f64) -> Solved {
                 return;
             }
             traj.derivatives(schedule.time(it.steps()), &mut d);
-            let err = (it.state()[u] - apply(&force, &d, 0)).abs();
+            let err = (it.state()[u] - apply(force, &d, 0)).abs();
             if !err.is_finite() {
                 non_finite.get_or_insert(it.steps());
             }
@@ -362,7 +245,7 @@ fn print_table(
     eprintln!();
     for (fi, per_kind) in table.iter().enumerate() {
         for (ki, runs) in per_kind.iter().enumerate() {
-            eprint!("{:>3} {:>12}", fi + 2, kinds[ki].as_str());
+            eprint!("{:>3} {:>12}", FIG_14_MASSES[fi], kinds[ki].as_str());
             for r in runs {
                 eprint!(" {:>12}", cell(r));
             }
@@ -374,14 +257,10 @@ fn print_table(
 #[test]
 fn implicit_euler_convergence_on_the_chain_fig_14() {
     let started = Instant::now();
-    let kinds = [
-        FormulationKind::Original,
-        FormulationKind::Projected,
-        FormulationKind::Substituted,
-    ];
+    let kinds = FIG_14_FORMULATIONS.map(|(kind, _)| kind);
     // table[f − 2][kind][step]; the original form down to Δt = 0.01, the reduced ones to 0.005.
     let mut table: Vec<Vec<Vec<Solved>>> = Vec::new();
-    for f in 2..=4 {
+    for f in FIG_14_MASSES {
         let mut per_kind = Vec::new();
         for kind in kinds {
             let runs: Vec<Solved> = STEPS
@@ -415,7 +294,7 @@ fn implicit_euler_convergence_on_the_chain_fig_14() {
                 if let Run::Failed(msg, before) = &r.run {
                     eprintln!(
                         "failed: f = {}, {}, Δt = {}: {msg} (e_max before: {before:.3e}, κ_∞ = {:.1e})",
-                        fi + 2,
+                        FIG_14_MASSES[fi],
                         kinds[ki].as_str(),
                         STEPS[si],
                         r.kappa
@@ -435,7 +314,7 @@ fn implicit_euler_convergence_on_the_chain_fig_14() {
             let s: Vec<String> = slopes(runs).iter().map(|s| format!("{s:.2}")).collect();
             eprintln!(
                 "  f = {}, {:>11}: {}",
-                fi + 2,
+                FIG_14_MASSES[fi],
                 kinds[ki].as_str(),
                 s.join("  ")
             );
@@ -451,7 +330,7 @@ fn implicit_euler_convergence_on_the_chain_fig_14() {
             assert!(
                 (0.8..=1.2).contains(&s),
                 "f = {}, {}: slope {s} between Δt = 0.1 and 0.05",
-                fi + 2,
+                FIG_14_MASSES[fi],
                 kinds[ki].as_str()
             );
         }
@@ -463,7 +342,7 @@ fn implicit_euler_convergence_on_the_chain_fig_14() {
             assert!(
                 (0.8..=1.2).contains(&s),
                 "f = {}, {}: slopes {:?}",
-                fi + 2,
+                FIG_14_MASSES[fi],
                 kinds[ki].as_str(),
                 slopes(&table[fi][ki])
             );
@@ -485,7 +364,7 @@ fn implicit_euler_convergence_on_the_chain_fig_14() {
                 assert!(
                     red <= orig,
                     "f = {}, Δt = {}: {} {red:e} > original {orig:e}",
-                    fi + 2,
+                    FIG_14_MASSES[fi],
                     STEPS[si],
                     kinds[ki].as_str()
                 );
@@ -497,7 +376,7 @@ fn implicit_euler_convergence_on_the_chain_fig_14() {
                     assert!(
                         matches!(per_kind[ki][si].run, Run::Done(_)),
                         "f = {}, Δt = {}: the original solves, {} fails",
-                        fi + 2,
+                        FIG_14_MASSES[fi],
                         STEPS[si],
                         kinds[ki].as_str()
                     );

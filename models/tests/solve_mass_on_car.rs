@@ -1,17 +1,18 @@
 //! Implicit Euler on the generated mass-on-car, flat case (seed Table 2: m1 = m2 = 1, k = 5,
-//! d = 0, alpha = 0; z_d from 0.5 to 2.5 m in 10 s, smoothstep with s = 4 = r), against the
-//! analytic inverse F = (m1 + m2) z̈_d + (m1 m2 / k) z_d⁽⁴⁾ (Eq. 4.7).
+//! d = 0, alpha = 0; z_d from 0.5 to 2.5 m in 10 s, smoothstep with s = 4 = r: the Sect. 4.1
+//! experiment of `servo_seed::experiments::mass_on_car`), against the analytic inverse
+//! F = (m1 + m2) z̈_d + (m1 m2 / k) z_d⁽⁴⁾ (Eq. 4.7, `servo_seed::references::mass_on_car`).
 
 use models::*;
 use servo_runtime::{
-    Buffers, Dae, Integrator, Method, NewtonOptions, Smoothstep, Trajectory,
-    consistent_initial_values,
+    Buffers, Dae, Integrator, Method, NewtonOptions, Trajectory, consistent_initial_values,
 };
+use servo_seed::experiments::mass_on_car::{T_END, exact_input, trajectory};
 
 /// e_max of the input over [0, 10] for `dae` with `order` reference derivatives in k and the
 /// input at unknown index `u`.
 fn e_max<D: Dae>(mut dae: D, order: usize, u: usize, dt: f64) -> f64 {
-    let traj = Smoothstep::new(0.5, 2.5, 0.0, 10.0, 4).unwrap();
+    let traj = trajectory();
     let n = dae.dimension();
     let mut real = vec![0.0; Buffers::real_len(n, order + 1)];
     let mut piv = vec![0; Buffers::pivots_len(n)];
@@ -43,16 +44,13 @@ fn e_max<D: Dae>(mut dae: D, order: usize, u: usize, dt: f64) -> f64 {
         },
     )
     .unwrap();
-    let steps = (10.0 / dt).round() as usize;
+    let steps = (T_END / dt).round() as usize;
     let mut worst: f64 = 0.0;
-    let mut d = [0.0; 5];
     for i in 1..=steps {
         let t = i as f64 * dt;
         traj.derivatives(t, &mut k);
         it.step(dt, &k).unwrap_or_else(|e| panic!("dt = {dt}: {e}"));
-        traj.derivatives(t, &mut d);
-        let exact = 2.0 * d[2] + d[4] / 5.0;
-        worst = worst.max((it.state()[u] - exact).abs());
+        worst = worst.max((it.state()[u] - exact_input(&traj, t)).abs());
     }
     worst
 }

@@ -1,9 +1,28 @@
-//! `servo paper`: the report's tables hold the seed's values (Tables 1 and 4, Sect. 4.4, the
-//! f = 4 chain near 0.06 N) and every figure is written as SVG.
+//! `servo paper`: the report's tables hold the seed's values (Tables 1 and 4, Sect. 4.4, as
+//! servo-seed records them; the f = 4 chain near 0.06 N), every figure is written as SVG,
+//! and the progress count is right.
 
 mod support;
 
+use servo_seed::experiments::{ACTUATORS, StructureCase, TABLE_1, TABLE_4};
 use support::{scratch_path, servo};
+
+/// The report's line for a row of Table 1 or 4.
+fn table_row(c: &StructureCase) -> String {
+    let internal = c
+        .internal
+        .map_or("diff. flat".to_owned(), |n| n.to_string());
+    format!(
+        "| {} | {} | {} | {} | {} | {} | {} | {internal} |",
+        c.case,
+        c.angle,
+        c.damping,
+        c.p,
+        c.realization.as_str(),
+        c.relative_degree,
+        c.index
+    )
+}
 
 #[test]
 fn paper_writes_the_report_and_the_figures() {
@@ -11,22 +30,28 @@ fn paper_writes_the_report_and_the_figures() {
     let dir = scratch_path("paper");
     let (ok, _, stderr) = servo(&["paper", "--out", dir.to_str().unwrap()]);
     assert!(ok, "{stderr}");
-    assert!(stderr.contains("[9/9]"), "progress is shown: {stderr}");
+    // Progress: [1/N] … [N/N], one line per section, in order.
+    let progress: Vec<&str> = stderr.lines().filter(|l| l.starts_with('[')).collect();
+    let n = progress.len();
+    assert!(n > 1, "progress is shown: {stderr}");
+    for (i, line) in progress.iter().enumerate() {
+        assert!(
+            line.starts_with(&format!("[{}/{n}] ", i + 1)),
+            "progress line {} of {n}: {line}",
+            i + 1
+        );
+    }
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
-    // Table 1 (seed): r, index, internal dynamics per case.
-    for row in [
-        "| 1 | alpha = 90° | d = 1 > 0 | 1/2 | orthogonal | 2 | 3 | 2 |",
-        "| 2 | 0° < alpha < 90° (45°) | d = 0 | 1/3 | orthogonal | 2 | 3 | 2 |",
-        "| 3 | alpha = 0° | d = 1 > 0 | 0 | tangential | 3 | 4 | 1 |",
-        "| 3 | alpha = 0° | d = 0 | 0 | tangential | 4 | 5 | diff. flat |",
-        // Table 4.
-        "| 1 | alpha = 90° | d_i = 1 > 0 | 0 | tangential | 3 | 4 | 3 |",
-        "| 3 | alpha = 0° | d_i = 0 | 0 | tangential | 6 | 7 | diff. flat |",
-        // Sect. 4.4.
-        "| velocity, zero order (Eq. 4.81) | 1 | 2 |",
-        "| velocity, second order (Eq. 4.87, lag on the velocity) | 3 | 4 |",
-    ] {
-        assert!(report.contains(row), "missing row {row}");
+    // Tables 1 and 4 (seed): P, realization, r, index, internal dynamics per case.
+    for c in TABLE_1.iter().chain(&TABLE_4) {
+        let row = table_row(c);
+        assert!(report.contains(&row), "missing row {row}");
+    }
+    // Sect. 4.4: r and the index r + 1.
+    for a in ACTUATORS {
+        let r = a.relative_degree;
+        let row = format!("| {} | {r} | {} |", a.name, r + 1);
+        assert!(report.contains(&row), "missing row {row}");
     }
     assert!(
         !report.contains("disagrees"),

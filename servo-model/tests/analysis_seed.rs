@@ -4,7 +4,9 @@
 //! (Sect. 4.3), the actuator models (Sect. 4.4) and the collocated chain.
 //!
 //! Every expected value is taken from the seed's equations or derived by hand (the
-//! derivations are in the comments next to the tables); none was read off the code.
+//! derivations are in the comments next to the tables, and for Tables 1 and 4, which
+//! servo-seed records as data for `servo paper` and these tests alike, next to
+//! `servo_seed::experiments::{TABLE_1, TABLE_4}`); none was read off the code.
 //! Table-driven checks collect every mismatch before failing, so one run shows them all.
 
 use std::collections::{BTreeSet, HashMap};
@@ -12,6 +14,8 @@ use std::path::Path;
 
 use servo_model::analysis::{coupling_matrix, transfer_function};
 use servo_model::{Analysis, Model, Realization, analyze, compile_source};
+use servo_seed::experiments::{StructureCase, TABLE_1, TABLE_4};
+use servo_seed::rational::Q;
 
 // ---- helpers ------------------------------------------------------------------------------
 
@@ -85,6 +89,16 @@ struct Row {
 }
 
 impl Row {
+    /// A row of the seed's Table 1 or 4: P has rank 1 unless it is 0.
+    fn seed(c: &StructureCase) -> Row {
+        Row {
+            p_rank: usize::from(c.p != "0"),
+            realization: c.realization,
+            r: c.relative_degree,
+            index: c.index,
+            internal: c.internal.unwrap_or(0),
+        }
+    }
     fn check(&self, c: &mut Checks, what: &str, a: &Analysis) {
         c.eq(&format!("{what}: P rank"), a.p_rank, self.p_rank);
         c.eq(
@@ -218,48 +232,28 @@ fn check_transfer_function(
 
 // ---- 1. Table 1: mass-on-car ---------------------------------------------------------------
 
-/// Table 1 (seed Sect. 4.1) in minimal coordinates (Eqs. 4.2–4.5) and in redundant
-/// coordinates (Eqs. 4.8–4.17, one geometric constraint).
+/// Table 1 (seed Sect. 4.1, `servo_seed::experiments::TABLE_1`, with its derivation by
+/// hand) in minimal coordinates (Eqs. 4.2–4.5) and in redundant coordinates (Eqs. 4.8–4.17,
+/// one geometric constraint).
 ///
-/// By hand, with Table 2 (m1 = m2 = 1): P = sin²α/(m1 + m2 sin²α) (Eq. 4.6) is 1/2 at 90°,
-/// (1/2)/(3/2) = 1/3 at 45° (orthogonal, r = 2, index 3, internal 2n − r = 2) and 0 at 0°
-/// (tangential). At 0°, m2 z'' = −(k s1 + d s1'): with d > 0 the input enters at z''' (r = 3,
-/// index 4, s1 first-order internal dynamics); with d = 0, s1 = −m2 z''/k and F needs z⁽⁴⁾
-/// (r = 4, index 5, flat, Eq. 4.7). The redundant model's constrained P is the same (the
-/// multiplier eliminated from C_g ẍ = 0 gives λ = sinα m2 F/(m1 + m2 sin²α) and
-/// ẍ2 = sin²α F/(m1 + m2 sin²α)); its constraint is written to hold at 90° too.
+/// P at the equilibrium is Eq. 4.6 with Table 2 (m1 = m2 = 1). The redundant model's
+/// constrained P is the same (the multiplier eliminated from C_g ẍ = 0 gives
+/// λ = sinα m2 F/(m1 + m2 sin²α) and ẍ2 = sin²α F/(m1 + m2 sin²α)); its constraint is
+/// written to hold at 90° too.
 #[test]
 fn table_1_mass_on_car() {
-    let orth = |internal| Row {
-        p_rank: 1,
-        realization: Realization::Orthogonal,
-        r: 2,
-        index: 3,
-        internal,
-    };
-    let tang = |r, internal| Row {
-        p_rank: 0,
-        realization: Realization::Tangential,
-        r,
-        index: r + 1,
-        internal,
-    };
-    // (case, alpha, d, row, P at the equilibrium from Eq. 4.6 with m1 = m2 = 1)
-    let table = [
-        ("case 1, d > 0", "pi/2", "1", orth(2), 0.5),
-        ("case 1, d = 0", "pi/2", "0", orth(2), 0.5),
-        ("case 2, d > 0", "pi/4", "1", orth(2), 1.0 / 3.0),
-        ("case 2, d = 0", "pi/4", "0", orth(2), 1.0 / 3.0),
-        ("case 3, d > 0", "0", "1", tang(3, 1), 0.0),
-        ("case 3, d = 0", "0", "0", tang(4, 0), 0.0),
-    ];
     let mut c = Checks::default();
     for file in ["mass_on_car", "mass_on_car_redundant"] {
         let model = model_file(file, &[]);
-        for (case, alpha, d, row, p) in table {
-            let what = format!("Table 1 {case} (alpha = {alpha}, d = {d}), {file}");
+        for case in TABLE_1 {
+            let (alpha, d) = (case.alpha, case.d);
+            let p = Q::parse(case.p).expect("an exact P").to_f64();
+            let what = format!(
+                "Table 1 case {}, {} (alpha = {alpha}, d = {d}), {file}",
+                case.case, case.damping
+            );
             let a = analysis(&model, &[("alpha", alpha), ("d", d)]);
-            row.check(&mut c, &what, &a);
+            Row::seed(&case).check(&mut c, &what, &a);
             let got_p = a.p_numeric.first().and_then(|r| r.first()).copied();
             c.check(
                 &format!("{what}: P at the equilibrium (Eq. 4.6)"),
@@ -323,35 +317,24 @@ fn eq_4_6_coupling_matrix_symbolic() {
 
 // ---- 3. Table 4: extended mass-on-car ------------------------------------------------------
 
-/// Table 4 (seed Sect. 4.2), P = 0 throughout (tangential). Cases 1, 2 (90°, 45°): r = 3
-/// damped (F = F(ṡ1), ṡ1 from z̈, Eq. 4.31), r = 4 undamped (s1 algebraic in z̈,
-/// Eqs. 4.35, 4.43); case 3 (0°): r = 4 damped, r = 6 undamped (flat). Internal dimension
-/// 2n − r = 6 − r, index r + 1.
+/// Table 4 (seed Sect. 4.2, `servo_seed::experiments::TABLE_4`, with its derivation by
+/// hand), P = 0 throughout (tangential), internal dimension 2n − r = 6 − r, index r + 1.
+/// The seed's rows give the internal dimension 3, 2, 3, 2, 2, "flat": the table itself is
+/// checked against them and against 2n − r, so that a typo in it cannot hide.
 #[test]
 fn table_4_extended_mass_on_car() {
-    let row = |r| Row {
-        p_rank: 0,
-        realization: Realization::Tangential,
-        r,
-        index: r + 1,
-        internal: 6 - r,
-    };
-    let table = [
-        ("case 1, d_i > 0", "pi/2", "1", row(3)),
-        ("case 1, d_i = 0", "pi/2", "0", row(4)),
-        ("case 2, d_i > 0", "pi/4", "1", row(3)),
-        ("case 2, d_i = 0", "pi/4", "0", row(4)),
-        ("case 3, d_i > 0", "0", "1", row(4)),
-        ("case 3, d_i = 0", "0", "0", row(6)),
-    ];
-    // The seed's rows give the internal dimension 3, 2, 3, 2, 2, "flat": check the table
-    // itself against 2n − r so that a typo in `row` cannot hide.
     let seed_internal = [3, 2, 3, 2, 2, 0];
     let model = model_file("mass_on_car_extended", &[]);
     let mut c = Checks::default();
-    for ((case, alpha, d, row), internal) in table.into_iter().zip(seed_internal) {
-        assert_eq!(row.internal, internal, "Table 4 {case}: the table itself");
-        let what = format!("Table 4 {case} (alpha = {alpha}, d1 = d2 = {d})");
+    for (case, internal) in TABLE_4.into_iter().zip(seed_internal) {
+        let row = Row::seed(&case);
+        let (alpha, d) = (case.alpha, case.d);
+        let what = format!(
+            "Table 4 case {}, {} (alpha = {alpha}, d1 = d2 = {d})",
+            case.case, case.damping
+        );
+        assert_eq!(row.internal, internal, "{what}: the table itself");
+        assert_eq!(row.internal, 6 - row.r, "{what}: the table itself, 2n − r");
         let a = analysis(&model, &[("alpha", alpha), ("d1", d), ("d2", d)]);
         row.check(&mut c, &what, &a);
     }
