@@ -5,23 +5,21 @@
 //!
 //! `cargo run --release -p models --example orders`
 use models::MassOnCar;
-use servo_runtime::{Dae, Method, Schedule, Smoothstep, Trajectory, integrate};
+use servo_runtime::{Dae, Method, Schedule, integrate};
+use servo_seed::experiments::mass_on_car::{T_END, exact_input, higher_order_trajectory};
 
 fn e_max<D: Dae>(dae: D, method: Method, u: usize, dt: f64, skip: f64) -> Result<f64, String> {
-    let traj = Smoothstep::new(0.5, 2.5, 0.0, 10.0, 6).map_err(|e| e.to_string())?;
-    let schedule = Schedule::until(method, 0.0, 10.0, dt);
+    let traj = higher_order_trajectory();
+    let schedule = Schedule::until(method, 0.0, T_END, dt);
     let mut worst: f64 = 0.0;
-    let mut d = [0.0; 5];
     integrate(
         dae,
         &schedule,
-        |t, out| traj.derivatives(t, out),
+        |t, out| servo_runtime::Trajectory::derivatives(&traj, t, out),
         |it, stats| {
             let t = schedule.time(it.steps());
             if stats.is_some() && t >= skip {
-                traj.derivatives(t, &mut d);
-                let exact = 2.0 * d[2] + d[4] / 5.0;
-                worst = worst.max((it.state()[u] - exact).abs());
+                worst = worst.max((it.state()[u] - exact_input(&traj, t)).abs());
             }
         },
     )
