@@ -105,7 +105,7 @@ fn bad_invocations_fail_clearly() {
     assert!(err.contains("not an integer"), "{err}");
     let (ok, _, err) = servo(&["analyze", "models/chain.servo", "--const", "n=3"]);
     assert!(!ok);
-    assert!(err.contains("names no `const`"), "{err}");
+    assert!(err.contains("declares no `const n`"), "{err}");
     let (ok, _, err) = servo(&["analyze", "no/such/file.servo"]);
     assert!(!ok);
     assert!(err.contains("cannot read no/such/file.servo"), "{err}");
