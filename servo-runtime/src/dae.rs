@@ -94,6 +94,16 @@ pub trait Dae {
     /// formulations; empty for the forward model).
     fn reference_orders(&self) -> &[usize];
 
+    /// Per unknown: its index as a DAE variable (Hairer & Wanner VII.1): 1 for the states
+    /// and the algebraic unknowns F fixes directly, k for one F fixes only after k − 1
+    /// differentiations (the velocities of an index-3 form have index 2, its inputs 3).
+    /// Newton weights an update of an index-k unknown by Δt^(k−1), the size in which errors
+    /// of the states reappear in it. Empty (the default) when not known: every unknown then
+    /// counts as index 1.
+    fn unknown_indices(&self) -> &[u8] {
+        &[]
+    }
+
     /// Whether ∂F/∂w and ∂F/∂ẇ do not depend on t, w, ẇ or k (linear models): the Newton
     /// matrix can then be factored once per step size.
     fn jacobian_is_constant(&self) -> bool;

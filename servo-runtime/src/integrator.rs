@@ -16,8 +16,11 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::dae::Dae;
-use crate::linalg::{Singular, lu_factor, lu_solve, sparse_lu_factor, sparse_lu_solve};
-use crate::newton::{self, Limits, System, max_abs, nan_max};
+use crate::linalg::{
+    Singular, equilibrate_rows, lu_factor, lu_solve, reciprocal_power_of_two, sparse_lu_factor,
+    sparse_lu_solve,
+};
+use crate::newton::{self, Limits, System, max_abs, nan_max, weighted};
 
 /// Which fixed-step method.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -60,6 +63,16 @@ const BDF: [[f64; 6]; 5] = [
     [137.0 / 60.0, -5.0, 5.0, -10.0 / 3.0, 1.25, -0.2],
 ];
 
+/// The extrapolation to t_{n+1} of the polynomial of degree p through w_n, …, w_{n−p}:
+/// `Σ_j (−1)^j C(p+1, j+1) w_{n−j}` (row p).
+const EXTRAPOLATION: [[f64; 5]; 5] = [
+    [1.0, 0.0, 0.0, 0.0, 0.0],
+    [2.0, -1.0, 0.0, 0.0, 0.0],
+    [3.0, -3.0, 1.0, 0.0, 0.0],
+    [4.0, -6.0, 4.0, -1.0, 0.0],
+    [5.0, -10.0, 10.0, -5.0, 1.0],
+];
+
 /// Radau IIA: (c, A) for s = 2, 3 (b is the last row of A: stiffly accurate).
 fn radau(s: usize) -> ([f64; 3], [[f64; 3]; 3]) {
     if s == 2 {
@@ -90,17 +103,20 @@ fn radau(s: usize) -> ([f64; 3], [[f64; 3]; 3]) {
 
 /// Newton's limits.
 ///
-/// Every step (and the consistent initialization) makes at least one Newton update, and an
-/// iterate is accepted when either the scaled update is small,
-/// `max_i |Δw_i| / (tol (1 + |w_i|)) ≤ 1`, or the residual passes a backward-error test,
-/// `|F_r| ≤ tol (1 + Σ_c |J_rc| (1 + |w_c|))` for every row (F is no larger than what a
-/// relative perturbation `tol` of w produces, whatever the scaling of the rows). A NaN is never
-/// accepted.
+/// Every step (and the consistent initialization) makes at least one Newton update. Updates
+/// are measured in the weighted norm `max_j Δt^(k_j − 1) |Δw_j| / (1 + |w_j|)`, k_j the index
+/// of unknown j ([`Dae::unknown_indices`]; Δt = 1 for the initialization), and an iterate is
+/// accepted when the error the convergence rate leaves in it, `θ/(1 − θ) ‖Δw‖` with
+/// `θ = ‖Δw_k‖/‖Δw_{k−1}‖`, is within `tolerance` (the first update: `‖Δw_0‖` itself). An
+/// iterate whose residual is at the rounding level (within 16 ε of its row's terms) is
+/// accepted, since no update can improve it: so an affine DAE (constant Jacobians) stops
+/// after its first update, or refines it with the same factors. A NaN is never accepted.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NewtonOptions {
     /// Iterations per step (the seed uses 10).
     pub max_iterations: usize,
-    /// Relative and absolute tolerance of the update and residual tests.
+    /// The bound on the estimated error of the accepted iterate, relative and absolute, in
+    /// the weighted norm.
     pub tolerance: f64,
 }
 
@@ -120,8 +136,8 @@ pub struct StepStats {
     pub iterations: usize,
     /// `max |F_i|` at the accepted iterate (all stages for Radau IIA).
     pub residual_norm: f64,
-    /// The scaled update of the last iteration (≤ 1 when that test accepted).
-    pub scaled_update: f64,
+    /// The weighted norm of the last update (see [`NewtonOptions`]).
+    pub update_norm: f64,
 }
 
 /// Why a step (or the initialization) failed; `step` counts from 1, 0 is the
@@ -212,8 +228,9 @@ impl Buffers<'_> {
     /// Reals needed for n unknowns and k known signals (every method).
     pub const fn real_len(n: usize, k: usize) -> usize {
         // w, history (5), stage values, stage derivatives, updates, residuals (3 each),
-        // ∂F/∂w and ∂F/∂ẇ per stage (3 each), the stage system (9), known signals (3).
-        n + 5 * n + 12 * n + 6 * n * n + 9 * n * n + 3 * k
+        // ∂F/∂w and ∂F/∂ẇ per stage (3 each), the stage system (9), known signals (3), the
+        // weights of the Newton norm and the column scales (1 each), the row scales (3).
+        n + 5 * n + 12 * n + 6 * n * n + 9 * n * n + 3 * k + 5 * n
     }
 
     /// Pivots needed for n unknowns.
@@ -258,6 +275,13 @@ struct Work<'b> {
     dwdot: &'b mut [f64],
     jac: &'b mut [f64],
     known: &'b mut [f64],
+    /// Per unknown, `Δt^(k − 1)` for its index k.
+    weights: &'b mut [f64],
+    /// Per unknown, the power of two nearest `1/weight`: the column scale of the Newton
+    /// matrix.
+    col_scale: &'b mut [f64],
+    /// Per row of the Newton matrix (all stages), its equilibrating power of two.
+    row_scale: &'b mut [f64],
 }
 
 fn split<'b>(real: &'b mut [f64], n: usize, kn: usize) -> Work<'b> {
@@ -270,7 +294,10 @@ fn split<'b>(real: &'b mut [f64], n: usize, kn: usize) -> Work<'b> {
     let (dw, r) = r.split_at_mut(3 * n * n);
     let (dwdot, r) = r.split_at_mut(3 * n * n);
     let (jac, r) = r.split_at_mut(9 * n * n);
-    let known = &mut r[..3 * kn];
+    let (known, r) = r.split_at_mut(3 * kn);
+    let (weights, r) = r.split_at_mut(n);
+    let (col_scale, r) = r.split_at_mut(n);
+    let row_scale = &mut r[..3 * n];
     Work {
         w,
         history,
@@ -282,6 +309,22 @@ fn split<'b>(real: &'b mut [f64], n: usize, kn: usize) -> Work<'b> {
         dwdot,
         jac,
         known,
+        weights,
+        col_scale,
+        row_scale,
+    }
+}
+
+/// `Δt^(k_j − 1)` per unknown j of index k_j into `weights` (all ones without indices), and
+/// the column scales of the Newton matrix, powers of two near `1/weight`.
+fn index_weights(indices: &[u8], dt: f64, weights: &mut [f64], col_scale: &mut [f64]) {
+    for (j, (w, c)) in weights.iter_mut().zip(col_scale.iter_mut()).enumerate() {
+        let k = indices.get(j).copied().unwrap_or(1);
+        *w = 1.0;
+        for _ in 1..k {
+            *w *= dt;
+        }
+        *c = reciprocal_power_of_two(*w);
     }
 }
 
@@ -402,6 +445,10 @@ impl<'a, D: Dae> Integrator<'a, D> {
         }
         let step = self.steps + 1;
         self.last_scale = None;
+        {
+            let wk = split(self.real, self.n, self.kn);
+            index_weights(self.dae.unknown_indices(), dt, wk.weights, wk.col_scale);
+        }
         let stats = match self.method {
             Method::ImplicitEuler | Method::LinearImplicitEuler => {
                 let st = self.multistep(dt, 1, &mut known)?;
@@ -476,13 +523,27 @@ impl<'a, D: Dae> Integrator<'a, D> {
         let (beta, rest) = rest.split_at_mut(n);
         let work = &mut rest[..n];
         let (trial, wdot) = (&mut wk.stage[..n], &mut wk.kdot[..n]);
+        // The first iterate: the polynomial through the last p + 1 states at t_{n+1}, of
+        // degree p = min(k, steps, 4) (so nonlinear steps start within O(Δt^(p+1))). Linear
+        // implicit Euler is one update from w_n by definition, and an affine system's update
+        // does not depend on where it starts.
+        let degree = if constant || self.method == Method::LinearImplicitEuler {
+            0
+        } else {
+            order.min(self.steps).min(4)
+        };
+        let extrapolation = &EXTRAPOLATION[degree];
         for i in 0..n {
             let mut b = 0.0;
             for j in 1..=order {
                 b += alpha[j] * wk.history[(j - 1) * n + i];
             }
             beta[i] = b;
-            trial[i] = wk.w[i];
+            let mut guess = 0.0;
+            for (j, c) in extrapolation.iter().enumerate().take(degree + 1) {
+                guess += c * wk.history[j * n + i];
+            }
+            trial[i] = guess;
             wdot[i] = (alpha[0] * trial[i] + b) / dt;
         }
         let (f, rest) = wk.g.split_at_mut(n);
@@ -516,11 +577,15 @@ impl<'a, D: Dae> Integrator<'a, D> {
             pivots: self.pivots,
             factored: &mut self.factored,
             last_sparse: &mut self.last_sparse,
+            weights: wk.weights,
+            col_scale: wk.col_scale,
+            row_scale: &mut wk.row_scale[..n],
         };
         let limits = Limits {
             max_iterations: self.options.max_iterations,
             tolerance: self.options.tolerance,
             single: self.method == Method::LinearImplicitEuler,
+            damped: false,
         };
         newton::solve(&mut system, limits, step, t)
     }
@@ -538,6 +603,8 @@ impl<'a, D: Dae> Integrator<'a, D> {
         let step = self.steps + 1;
         let t_end = self.t + dt;
         let (c, a) = radau(s);
+        // The stage system overwrites the stored one-stage factors.
+        self.factored = None;
         let wk = split(self.real, n, kn);
         for i in 0..s {
             known(self.t + c[i] * dt, &mut wk.known[i * kn..(i + 1) * kn]);
@@ -546,8 +613,10 @@ impl<'a, D: Dae> Integrator<'a, D> {
         for v in wk.kdot[..s * n].iter_mut() {
             *v = 0.0;
         }
+        let constant = self.dae.jacobian_is_constant();
         let mut system = Stages {
             dae: &mut self.dae,
+            constant,
             t: self.t,
             dt,
             s,
@@ -565,6 +634,9 @@ impl<'a, D: Dae> Integrator<'a, D> {
             dwdot: wk.dwdot,
             jac: wk.jac,
             pivots: self.pivots,
+            weights: wk.weights,
+            col_scale: wk.col_scale,
+            row_scale: wk.row_scale,
         };
         system.stage_values();
         system.residuals();
@@ -572,11 +644,25 @@ impl<'a, D: Dae> Integrator<'a, D> {
             max_iterations: self.options.max_iterations,
             tolerance: self.options.tolerance,
             single: false,
+            damped: false,
         };
         let stats = newton::solve(&mut system, limits, step, t_end)?;
         // Stiffly accurate: the new state is the last stage value.
         wk.stage.copy_within((s - 1) * n..s * n, 0);
         Ok(stats)
+    }
+}
+
+/// Solve `J x = b` in place from the LU factors of the scaled matrix `R J C` (row scales R,
+/// column scales C): `x = C (R J C)⁻¹ R b`.
+fn scaled_solve(lu: &[f64], pivots: &[usize], row_scale: &[f64], col_scale: &[f64], b: &mut [f64]) {
+    let n = b.len();
+    for (x, r) in b.iter_mut().zip(row_scale) {
+        *x *= r;
+    }
+    lu_solve(lu, n, pivots, b);
+    for (i, x) in b.iter_mut().enumerate() {
+        *x *= col_scale[i % col_scale.len()];
     }
 }
 
@@ -611,6 +697,11 @@ struct OneStage<'s, D: Dae> {
     pivots: &'s mut [usize],
     factored: &'s mut Option<(f64, f64, bool)>,
     last_sparse: &'s mut bool,
+    /// The weights of the Newton norm.
+    weights: &'s [f64],
+    /// The column and row scales of the dense Newton matrix.
+    col_scale: &'s [f64],
+    row_scale: &'s mut [f64],
 }
 
 impl<D: Dae> System for OneStage<'_, D> {
@@ -643,9 +734,13 @@ impl<D: Dae> System for OneStage<'_, D> {
         if !self.sparse {
             self.dae
                 .jacobians(t, self.trial, self.wdot, self.known, self.dw, self.dwdot);
-            for i in 0..n * n {
-                self.jac[i] = self.dw[i] + scale * self.dwdot[i];
+            for r in 0..n {
+                for c in 0..n {
+                    let i = r * n + c;
+                    self.jac[i] = (self.dw[i] + scale * self.dwdot[i]) * self.col_scale[c];
+                }
             }
+            equilibrate_rows(self.jac, n, self.row_scale);
             if let Err(e) = lu_factor(self.jac, n, self.pivots) {
                 *self.factored = None;
                 return Err(e);
@@ -660,7 +755,7 @@ impl<D: Dae> System for OneStage<'_, D> {
         Ok(())
     }
 
-    fn update(&mut self, tol: f64) -> f64 {
+    fn update(&mut self) -> f64 {
         let n = self.trial.len();
         for i in 0..n {
             self.dx[i] = -self.f[i];
@@ -669,20 +764,23 @@ impl<D: Dae> System for OneStage<'_, D> {
             (true, Some(plan)) => {
                 sparse_lu_solve(&plan, &self.lu_vals[..plan.nnz()], self.dx, self.work)
             }
-            _ => lu_solve(self.jac, n, self.pivots, self.dx),
+            _ => scaled_solve(
+                self.jac,
+                self.pivots,
+                self.row_scale,
+                self.col_scale,
+                self.dx,
+            ),
         }
-        let mut scaled_update: f64 = 0.0;
+        let mut norm: f64 = 0.0;
         for i in 0..n {
             self.trial[i] += self.dx[i];
             self.wdot[i] = (self.alpha0 * self.trial[i] + self.beta[i]) / self.dt;
-            scaled_update = nan_max(
-                scaled_update,
-                self.dx[i].abs() / (tol * (1.0 + self.trial[i].abs())),
-            );
+            norm = nan_max(norm, weighted(self.dx[i], self.trial[i], self.weights[i]));
         }
         self.dae
             .residual(self.t, self.trial, self.wdot, self.known, self.f);
-        scaled_update
+        norm
     }
 
     fn residual_norm(&self) -> f64 {
@@ -720,6 +818,8 @@ impl<D: Dae> System for OneStage<'_, D> {
 /// h a_ij ∂F/∂w(i) + δ_ij ∂F/∂ẇ(i)) formed and factored every iteration.
 struct Stages<'s, D: Dae> {
     dae: &'s mut D,
+    /// The Jacobians do not depend on the iterate.
+    constant: bool,
     /// The step's start time.
     t: f64,
     dt: f64,
@@ -738,6 +838,12 @@ struct Stages<'s, D: Dae> {
     dwdot: &'s mut [f64],
     jac: &'s mut [f64],
     pivots: &'s mut [usize],
+    /// The weights of the Newton norm, per unknown.
+    weights: &'s [f64],
+    /// The column scales per unknown (the same in every stage block), the row scales of the
+    /// stage system.
+    col_scale: &'s [f64],
+    row_scale: &'s mut [f64],
 }
 
 impl<D: Dae> Stages<'_, D> {
@@ -771,7 +877,11 @@ impl<D: Dae> Stages<'_, D> {
 }
 
 impl<D: Dae> System for Stages<'_, D> {
-    fn factor(&mut self, _first: bool) -> Result<(), Singular> {
+    fn factor(&mut self, first: bool) -> Result<(), Singular> {
+        // Constant Jacobians: the first iteration's factors serve the refinement too.
+        if self.constant && !first {
+            return Ok(());
+        }
         let (s, n, kn, dt) = (self.s, self.n, self.kn, self.dt);
         let m = s * n;
         for i in 0..s {
@@ -794,39 +904,45 @@ impl<D: Dae> System for Stages<'_, D> {
                         if i == j {
                             v += dwdi[r * n + q];
                         }
-                        self.jac[(i * n + r) * m + j * n + q] = v;
+                        self.jac[(i * n + r) * m + j * n + q] = v * self.col_scale[q];
                     }
                 }
             }
         }
+        equilibrate_rows(&mut self.jac[..m * m], m, &mut self.row_scale[..m]);
         lu_factor(&mut self.jac[..m * m], m, self.pivots)
     }
 
-    fn update(&mut self, tol: f64) -> f64 {
+    fn update(&mut self) -> f64 {
         let (s, n) = (self.s, self.n);
         let m = s * n;
         for i in 0..m {
             self.dx[i] = -self.g[i];
         }
-        lu_solve(&self.jac[..m * m], m, self.pivots, &mut self.dx[..m]);
+        scaled_solve(
+            &self.jac[..m * m],
+            self.pivots,
+            &self.row_scale[..m],
+            self.col_scale,
+            &mut self.dx[..m],
+        );
         for i in 0..m {
             self.kdot[i] += self.dx[i];
         }
         self.stage_values();
-        // The update of the stage values, h Σ a_ij ΔK_j, scaled like a state update.
-        let mut scaled_update: f64 = 0.0;
+        // The update of the stage values, h Σ a_ij ΔK_j, weighted like a state update.
+        let mut norm: f64 = 0.0;
         for i in 0..s {
             for q in 0..n {
                 let mut d = 0.0;
                 for j in 0..s {
                     d += self.dt * self.a[i][j] * self.dx[j * n + q];
                 }
-                let x = self.stage[i * n + q];
-                scaled_update = nan_max(scaled_update, d.abs() / (tol * (1.0 + x.abs())));
+                norm = nan_max(norm, weighted(d, self.stage[i * n + q], self.weights[q]));
             }
         }
         self.residuals();
-        scaled_update
+        norm
     }
 
     fn residual_norm(&self) -> f64 {
@@ -863,6 +979,10 @@ struct Equilibrium<'s, D: Dae> {
     known: &'s [f64],
     w: &'s mut [f64],
     zero: &'s [f64],
+    /// The homotopy's shift: the system is `F(t0, w, 0, k0) − shift = 0`.
+    shift: &'s [f64],
+    /// The Jacobians do not depend on the iterate.
+    constant: bool,
     f: &'s mut [f64],
     dx: &'s mut [f64],
     dw: &'s mut [f64],
@@ -872,7 +992,10 @@ struct Equilibrium<'s, D: Dae> {
 }
 
 impl<D: Dae> System for Equilibrium<'_, D> {
-    fn factor(&mut self, _first: bool) -> Result<(), Singular> {
+    fn factor(&mut self, first: bool) -> Result<(), Singular> {
+        if self.constant && !first {
+            return Ok(());
+        }
         let n = self.w.len();
         self.dae
             .jacobians(self.t0, self.w, self.zero, self.known, self.dw, self.dwdot);
@@ -880,20 +1003,19 @@ impl<D: Dae> System for Equilibrium<'_, D> {
         lu_factor(self.lu, n, self.pivots)
     }
 
-    fn update(&mut self, tol: f64) -> f64 {
+    fn update(&mut self) -> f64 {
         let n = self.w.len();
         for i in 0..n {
             self.dx[i] = -self.f[i];
         }
         lu_solve(self.lu, n, self.pivots, self.dx);
-        let mut scaled: f64 = 0.0;
+        let mut norm: f64 = 0.0;
         for i in 0..n {
             self.w[i] += self.dx[i];
-            scaled = nan_max(scaled, self.dx[i].abs() / (tol * (1.0 + self.w[i].abs())));
+            norm = nan_max(norm, weighted(self.dx[i], self.w[i], 1.0));
         }
-        self.dae
-            .residual(self.t0, self.w, self.zero, self.known, self.f);
-        scaled
+        self.residual();
+        norm
     }
 
     fn residual_norm(&self) -> f64 {
@@ -903,12 +1025,43 @@ impl<D: Dae> System for Equilibrium<'_, D> {
     fn backward_ok(&mut self, tol: f64) -> bool {
         newton::backward_ok_dense(self.f, self.dw, None, self.w, tol)
     }
+
+    fn backtrack(&mut self) -> f64 {
+        let mut norm: f64 = 0.0;
+        for i in 0..self.w.len() {
+            self.dx[i] *= 0.5;
+            self.w[i] -= self.dx[i];
+            norm = nan_max(norm, weighted(self.dx[i], self.w[i], 1.0));
+        }
+        self.residual();
+        norm
+    }
+}
+
+impl<D: Dae> Equilibrium<'_, D> {
+    /// `f ← F(t0, w, 0, k0) − shift`.
+    fn residual(&mut self) {
+        self.dae
+            .residual(self.t0, self.w, self.zero, self.known, self.f);
+        for (f, s) in self.f.iter_mut().zip(self.shift) {
+            *f -= s;
+        }
+    }
 }
 
 /// Consistent initial values (seed Sect. 3.3): the static equilibrium `F(t0, w, 0, k0) = 0`
-/// by Newton's method from `w` (the initial guess, overwritten with the solution), with the
-/// integrator's iteration and acceptance test (at least 50 iterations allowed: the guess
-/// may be far). Uses the same buffers as the integrator. Returns the iterations made.
+/// from `w` (the initial guess, overwritten with the solution), with the integrator's
+/// iteration and acceptance test. Uses the same buffers as the integrator. Returns the Newton
+/// iterations made.
+///
+/// A nonlinear equilibrium usually has several solutions (a crane's rope of length +l or −l),
+/// and Newton's method from a far guess may jump to any of them. So it follows the Newton
+/// homotopy `F(w) = (1 − s) F(w_guess)` from s = 0 (the guess) to s = 1 in
+/// [`HOMOTOPY_STAGES`] stages, each a damped Newton solve from the last: the solution found
+/// is the one connected to the guess. Where that path fails (it can fold back at a singular
+/// configuration), Newton's method goes from the guess straight to F = 0, undamped (a damped
+/// step can stall where the Newton direction is poor). An affine system is solved in one
+/// update.
 pub fn consistent_initial_values<D: Dae>(
     dae: &mut D,
     t0: f64,
@@ -935,28 +1088,111 @@ pub fn consistent_initial_values<D: Dae>(
     let (zero, rest) = buffers.real.split_at_mut(n);
     let (f, rest) = rest.split_at_mut(n);
     let (dx, rest) = rest.split_at_mut(n);
+    let (f_guess, rest) = rest.split_at_mut(n);
+    let (shift, rest) = rest.split_at_mut(n);
+    let (guess, rest) = rest.split_at_mut(n);
     let (dw, rest) = rest.split_at_mut(nn);
     let (dwdot, rest) = rest.split_at_mut(nn);
     let lu = &mut rest[..nn];
     zero.iter_mut().for_each(|x| *x = 0.0);
-    dae.residual(t0, w, zero, k0, f);
-    let mut system = Equilibrium {
-        dae,
-        t0,
-        known: k0,
-        w,
-        zero,
-        f,
-        dx,
-        dw,
-        dwdot,
-        lu,
-        pivots: buffers.pivots,
-    };
-    let limits = Limits {
-        max_iterations: options.max_iterations.max(50),
-        tolerance: options.tolerance,
-        single: false,
-    };
-    newton::solve(&mut system, limits, 0, t0).map(|stats| stats.iterations)
+    dae.residual(t0, w, zero, k0, f_guess);
+    guess.copy_from_slice(w);
+    let affine = dae.jacobian_is_constant();
+    let mut iterations = 0;
+    // The homotopy's stages, then (if they fail) the direct solve as one stage.
+    let plans: [usize; 2] = [if affine { 1 } else { HOMOTOPY_STAGES }, 1];
+    let mut outcome = Ok(0);
+    for (attempt, &stages) in plans.iter().enumerate() {
+        if attempt == 1 {
+            if outcome.is_ok() || affine {
+                break;
+            }
+            w.copy_from_slice(guess);
+        }
+        outcome = homotopy(
+            dae,
+            t0,
+            k0,
+            w,
+            stages,
+            attempt == 0,
+            zero,
+            f_guess,
+            shift,
+            f,
+            dx,
+            dw,
+            dwdot,
+            lu,
+            buffers.pivots,
+            options,
+        );
+        if let Ok(its) = outcome {
+            iterations += its;
+        }
+    }
+    outcome.map(|_| iterations)
 }
+
+/// The Newton homotopy of [`consistent_initial_values`] in `stages` stages (1: Newton's
+/// method on F itself), `damped` or not; returns the iterations made.
+#[allow(clippy::too_many_arguments)]
+fn homotopy<D: Dae>(
+    dae: &mut D,
+    t0: f64,
+    k0: &[f64],
+    w: &mut [f64],
+    stages: usize,
+    damped: bool,
+    zero: &[f64],
+    f_guess: &[f64],
+    shift: &mut [f64],
+    f: &mut [f64],
+    dx: &mut [f64],
+    dw: &mut [f64],
+    dwdot: &mut [f64],
+    lu: &mut [f64],
+    pivots: &mut [usize],
+    options: NewtonOptions,
+) -> Result<usize, SolveError> {
+    let dae_constant = dae.jacobian_is_constant();
+    let mut iterations = 0;
+    for stage in 1..=stages {
+        let rest_of_guess = 1.0 - stage as f64 / stages as f64;
+        for (s, f0) in shift.iter_mut().zip(f_guess.iter()) {
+            *s = rest_of_guess * f0;
+        }
+        let mut system = Equilibrium {
+            dae: &mut *dae,
+            t0,
+            known: k0,
+            w: &mut *w,
+            zero,
+            shift,
+            constant: dae_constant,
+            f: &mut *f,
+            dx: &mut *dx,
+            dw: &mut *dw,
+            dwdot: &mut *dwdot,
+            lu: &mut *lu,
+            pivots: &mut *pivots,
+        };
+        system.residual();
+        let limits = Limits {
+            max_iterations: options.max_iterations.max(50),
+            // The stages on the way need only stay near the path.
+            tolerance: if stage == stages {
+                options.tolerance
+            } else {
+                options.tolerance.max(1e-6)
+            },
+            single: false,
+            damped,
+        };
+        iterations += newton::solve(&mut system, limits, 0, t0)?.iterations;
+    }
+    Ok(iterations)
+}
+
+/// The stages of the homotopy of [`consistent_initial_values`].
+pub const HOMOTOPY_STAGES: usize = 8;

@@ -31,6 +31,6 @@ pub use integrator::{
 pub use linalg::OwnedPlan;
 pub use linalg::SparsePlan;
 #[cfg(feature = "std")]
-pub use run::{Schedule, integrate};
+pub use run::{Schedule, integrate, integrate_from};
 pub use sampled::Sampled;
 pub use trajectory::{Smoothstep, Trajectory, TrajectoryError, reference_signals};

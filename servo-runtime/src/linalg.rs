@@ -64,6 +64,33 @@ pub fn lu_factor(a: &mut [f64], n: usize, piv: &mut [usize]) -> Result<(), Singu
     Ok(())
 }
 
+/// The power of two s with `s x ∈ [1, 2)` (`x` finite and positive; 1 otherwise): a scale
+/// that multiplies without rounding.
+pub fn reciprocal_power_of_two(x: f64) -> f64 {
+    if x.is_finite() && x > 0.0 {
+        libm::ldexp(1.0, -libm::ilogb(x))
+    } else {
+        1.0
+    }
+}
+
+/// Scale each row of the dense n×n `a` by a power of two so that its largest entry lies in
+/// [1, 2), the scale of row r into `row_scale[r]` (1 for a zero row, which the LU then
+/// reports). With the columns already scaled by the unknowns' index weights this is the
+/// structural scaling of an index-k Newton matrix (Hairer & Wanner VII.8): its entries are
+/// then O(1) whatever Δt, so the pivots are compared at one scale.
+pub fn equilibrate_rows(a: &mut [f64], n: usize, row_scale: &mut [f64]) {
+    for r in 0..n {
+        let row = &mut a[r * n..(r + 1) * n];
+        let max = row.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let scale = reciprocal_power_of_two(max);
+        row_scale[r] = scale;
+        if scale != 1.0 {
+            row.iter_mut().for_each(|x| *x *= scale);
+        }
+    }
+}
+
 /// Solve `A x = b` in place with the factors of [`lu_factor`].
 pub fn lu_solve(lu: &[f64], n: usize, piv: &[usize], b: &mut [f64]) {
     for k in 0..n {
@@ -103,6 +130,20 @@ mod tests {
         for (x, e) in b.iter().zip([1.0, 2.0, 3.0]) {
             assert!((x - e).abs() < 1e-14);
         }
+    }
+
+    /// Rows 1e-9 and 1e9 apart, each becomes [1, 2) in its largest entry, exactly.
+    #[test]
+    fn equilibrates_rows_by_powers_of_two() {
+        let mut a = [3e-9, 1e-9, -5e9, 2e9];
+        let mut scale = [0.0; 2];
+        equilibrate_rows(&mut a, 2, &mut scale);
+        assert!((1.0..2.0).contains(&a[0].abs()) && (1.0..2.0).contains(&a[2].abs()));
+        assert_eq!(a[1] / a[0], 1e-9 / 3e-9);
+        assert_eq!(scale[0].log2().fract(), 0.0);
+        assert_eq!(reciprocal_power_of_two(0.0), 1.0);
+        assert_eq!(reciprocal_power_of_two(0.25), 4.0);
+        assert_eq!(reciprocal_power_of_two(0.3), 4.0);
     }
 
     #[test]

@@ -69,18 +69,31 @@ fn initial_guess(attempt: usize, w: &mut [f64]) {
     }
 }
 
-/// The consistent initial values at `schedule.t0` into `w`, by Newton from each of
-/// `initial_guess`'s guesses until one converges; the first guess's error if none does.
+/// The consistent initial values at `schedule.t0` into `w`, from `guess` if given, then from
+/// each of `initial_guess`'s guesses until one converges; the first attempt's error if none
+/// does.
 fn from_guesses<D: Dae>(
     dae: &mut D,
     schedule: &Schedule,
+    guess: Option<&[f64]>,
     k: &[f64],
     w: &mut [f64],
     buffers: &mut Buffers<'_>,
 ) -> Result<(), SolveError> {
     let mut first_error = None;
-    for attempt in 0..3 {
-        initial_guess(attempt, w);
+    let given = usize::from(guess.is_some());
+    for attempt in 0..3 + given {
+        match guess {
+            Some(g) if attempt == 0 => {
+                if g.len() != w.len() {
+                    return Err(SolveError::BadArgument(
+                        "the initial guess does not fit the DAE",
+                    ));
+                }
+                w.copy_from_slice(g);
+            }
+            _ => initial_guess(attempt - given, w),
+        }
         match consistent_initial_values(dae, schedule.t0, k, w, buffers, schedule.options) {
             Ok(_) => return Ok(()),
             Err(e) => {
@@ -98,9 +111,22 @@ fn from_guesses<D: Dae>(
 ///
 /// Errors carry their step (0 for the initialization, see [`SolveError`]); every state before
 /// the failure has been visited, so a caller keeps what was solved.
-pub fn integrate<D, K, V>(
+pub fn integrate<D, K, V>(dae: D, schedule: &Schedule, known: K, visit: V) -> Result<(), SolveError>
+where
+    D: Dae,
+    K: FnMut(f64, &mut [f64]),
+    V: FnMut(&Integrator<'_, D>, Option<&StepStats>),
+{
+    integrate_from(dae, schedule, None, known, visit)
+}
+
+/// [`integrate`], with the consistent initialization starting from `guess` (one value per
+/// unknown) before the generic guesses: a static equilibrium often has several solutions (a
+/// crane's rope of length ±l), and the one found is the one connected to the guess.
+pub fn integrate_from<D, K, V>(
     mut dae: D,
     schedule: &Schedule,
+    guess: Option<&[f64]>,
     mut known: K,
     mut visit: V,
 ) -> Result<(), SolveError>
@@ -119,6 +145,7 @@ where
     from_guesses(
         &mut dae,
         schedule,
+        guess,
         &k,
         &mut w,
         &mut Buffers {

@@ -126,6 +126,8 @@ pub struct TapeDae {
     pub constant_jacobian: bool,
     /// A sparse LU plan, owned.
     pub plan: Option<OwnedPlan>,
+    /// The index of each unknown ([`Dae::unknown_indices`]; empty: unknown).
+    pub unknown_indices: Vec<u8>,
     scratch: Vec<f64>,
 }
 
@@ -159,6 +161,7 @@ impl TapeDae {
             dwdot_pattern,
             constant_jacobian,
             plan: None,
+            unknown_indices: Vec::new(),
             scratch: vec_of(size),
         }
     }
@@ -203,6 +206,9 @@ impl Dae for TapeDae {
     }
     fn reference_orders(&self) -> &[usize] {
         &self.reference_orders
+    }
+    fn unknown_indices(&self) -> &[u8] {
+        &self.unknown_indices
     }
     fn jacobian_is_constant(&self) -> bool {
         self.constant_jacobian

@@ -5,11 +5,12 @@
 //! running them (the compiler, the solver) and rendering them are theirs.
 //!
 //! One submodule per section: [`mass_on_car`] (Sect. 4.1), [`extended`] (Sect. 4.2),
-//! [`chain`] (Sect. 4.3); the structural tables are here.
+//! [`chain`] (Sect. 4.3), and beyond the seed [`crane`]; the structural tables are here.
 
 use servo_runtime::{FormulationKind, Method, Realization};
 
 pub mod chain;
+pub mod crane;
 pub mod extended;
 pub mod mass_on_car;
 
@@ -53,6 +54,13 @@ pub const MASS_ON_CAR_REDUNDANT: ModelFile = model_file!("mass_on_car_redundant.
 pub const MASS_ON_CAR_EXTENDED: ModelFile = model_file!("mass_on_car_extended.servo");
 /// The f-mass chain (Eqs. 4.54–4.62), `const f = 2`; its defaults are Table 5.
 pub const CHAIN: ModelFile = model_file!("chain.servo");
+/// The planar overhead crane in redundant coordinates (beyond the seed).
+pub const CRANE: ModelFile = model_file!("crane.servo");
+/// The same crane in minimal coordinates (trolley, rope length, rope angle), in
+/// `models/large/`: its trigonometric derivation is still large (seconds to compile in
+/// release), so the tests that compile every file of `models/` through the macro and the
+/// fuzzer leave it out; the CLI and the tape compile it.
+pub const CRANE_MINIMAL: ModelFile = model_file!("large/crane_minimal.servo");
 
 /// An actuator model of Sect. 4.4 and the relative degree the seed gives it (the index is
 /// one more).

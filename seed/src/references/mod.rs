@@ -6,8 +6,11 @@
 //! - [`extended`]: Eq. 4.37, the internal dynamics of the extended mass-on-car, and its RK4
 //!   integration with the leading error coefficient of implicit Euler;
 //! - [`chain`]: Eq. 4.74 generalized to f masses, by the elimination of Eqs. 4.70–4.73 and,
-//!   independently, by the transfer function (Eq. 4.69 generalized); the damped chain.
+//!   independently, by the transfer function (Eq. 4.69 generalized); the damped chain;
+//! - [`crane`]: beyond the seed, the planar overhead crane's flat inverse (the load position
+//!   as the flat output).
 
 pub mod chain;
+pub mod crane;
 pub mod extended;
 pub mod mass_on_car;

@@ -11,18 +11,19 @@ use crate::mechanics::applied_forces;
 use crate::model::Model;
 
 /// The unknowns of the static equilibrium with the outputs at zero, in order.
-pub(super) struct Equilibrium {
-    pub(super) symbols: Vec<Symbol>,
-    pub(super) values: Vec<f64>,
+pub(crate) struct Equilibrium {
+    pub(crate) symbols: Vec<Symbol>,
+    pub(crate) values: Vec<f64>,
 }
 
 /// The equilibrium with the outputs at zero; where there is none (a crane's load cannot hang
 /// at the height of its trolley), with the outputs at −1, then at 1. Each from the origin,
-/// then from a point off it (constraint gradients often vanish at the origin).
-pub(super) fn equilibrium(
+/// then from a point off it (constraint gradients often vanish at the origin). With `p`, a
+/// point where P cannot be evaluated (a singular configuration) is passed over.
+pub(crate) fn equilibrium(
     model: &Model,
     cas: &mut Cas,
-    p: &Matrix,
+    p: Option<&Matrix>,
 ) -> Result<(Equilibrium, f64), String> {
     let mut first_error = None;
     for target in [0.0, -1.0, 1.0] {
@@ -36,10 +37,11 @@ pub(super) fn equilibrium(
                         .copied()
                         .zip(eq.values.iter().copied())
                         .collect();
-                    let regular = p
-                        .entries()
-                        .iter()
-                        .all(|e| cas.eval(*e, &env).is_ok_and(f64::is_finite));
+                    let regular = p.is_none_or(|p| {
+                        p.entries()
+                            .iter()
+                            .all(|e| cas.eval(*e, &env).is_ok_and(f64::is_finite))
+                    });
                     if regular {
                         return Ok((eq, target));
                     }

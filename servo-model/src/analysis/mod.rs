@@ -178,7 +178,7 @@ fn analyze_at(
 
     // Relative degree and index.
     let relative_degree = relative_degree::vector_relative_degree(m, cas)?;
-    let reduction = index::reduction(m, cas)?;
+    let reduction = index::reduction(m, cas, None)?;
     let dae_index = reduction.index;
     let dim = 2 * m.coordinates().len() + m.states().len();
     let internal_dynamics_dim = dim.saturating_sub(reduction.hidden.len());
@@ -199,7 +199,7 @@ fn analyze_at(
 
     // The equilibrium, P there, the linearization.
     let mut equilibrium_outputs = 0.0;
-    let eq = match equilibrium::equilibrium(m, cas, &p) {
+    let eq = match equilibrium::equilibrium(m, cas, Some(&p)) {
         Ok((eq, target)) => {
             equilibrium_outputs = target;
             if target != 0.0 {

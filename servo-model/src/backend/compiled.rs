@@ -69,6 +69,10 @@ pub struct Compiled {
     pub known: Vec<String>,
     /// Per unknown: differential (its derivative appears in F) or algebraic.
     pub differential: Vec<bool>,
+    /// Per unknown: its index as a DAE variable (1 for the states and the algebraic
+    /// unknowns F fixes directly, k for an unknown F fixes after k − 1 differentiations),
+    /// by Pryce's signature method on the patterns; empty when F is structurally singular.
+    pub unknown_indices: Vec<u8>,
     /// Per output, the highest reference derivative in k (empty for the forward model).
     pub reference_orders: Vec<usize>,
     /// The Jacobians do not depend on t, w, ẇ or k.
@@ -188,6 +192,9 @@ impl Compiled {
             })
             .collect();
         cas.check_budget().map_err(fail)?;
+        let unknown_indices =
+            super::signature::unknown_indices(unknowns.len(), &dw_pattern, &dwdot_pattern)
+                .unwrap_or_default();
         let plan = super::sparse::plan_for(unknowns.len(), &dw_pattern, &dwdot_pattern);
         let names = |v: &[Symbol]| -> Vec<String> {
             v.iter().map(|s| cas.symbol_name(*s).to_owned()).collect()
@@ -201,6 +208,7 @@ impl Compiled {
             parameters: parameter_names,
             parameter_values,
             differential,
+            unknown_indices,
             reference_orders,
             constant_jacobian,
             invariant_text: invariant_exprs.iter().map(|e| cas.print(*e)).collect(),

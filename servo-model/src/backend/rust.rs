@@ -366,6 +366,8 @@ fn formulation_type(
     let unknown_names = &c.unknowns;
     let known_names = &c.known;
     let differential = &c.differential;
+    let indices = &c.unknown_indices;
+    let nindices = indices.len();
     let orders = &c.reference_orders;
     let constant = c.constant_jacobian;
     let (ndw, ndwdot) = (c.dw_pattern.len(), c.dwdot_pattern.len());
@@ -416,6 +418,8 @@ fn formulation_type(
             pub const KNOWN_NAMES: [&'static str; #k] = [#(#known_names),*];
             /// Differential (true) or algebraic unknowns.
             pub const DIFFERENTIAL: [bool; #n] = [#(#differential),*];
+            /// Per unknown, its index as a DAE variable (empty: structurally singular).
+            pub const UNKNOWN_INDICES: [u8; #nindices] = [#(#indices),*];
             /// Per output, the highest reference derivative in the known signals.
             pub const REFERENCE_ORDERS: &'static [usize] = &[#(#orders),*];
             /// Structurally non-zero entries of ∂F/∂w.
@@ -464,6 +468,7 @@ fn formulation_type(
             fn differential(&self) -> &[bool] { &Self::DIFFERENTIAL }
             fn unknown_name(&self, i: usize) -> &str { Self::UNKNOWNS[i] }
             fn reference_orders(&self) -> &[usize] { Self::REFERENCE_ORDERS }
+            fn unknown_indices(&self) -> &[u8] { &Self::UNKNOWN_INDICES }
             fn jacobian_is_constant(&self) -> bool { #constant }
             fn sparsity(&self) -> ::servo_runtime::Sparsity<'_> {
                 ::servo_runtime::Sparsity { dw: &Self::SPARSITY_DW, dwdot: &Self::SPARSITY_DWDOT }

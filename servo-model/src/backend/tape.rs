@@ -26,6 +26,7 @@ pub fn build(compiled: &Compiled) -> TapeDae {
         compiled.constant_jacobian,
     );
     dae.plan = compiled.plan.clone();
+    dae.unknown_indices = compiled.unknown_indices.clone();
     dae
 }
 

@@ -31,7 +31,7 @@ use servo_cas::{Cas, ExprId, Symbol};
 
 use super::form::FormulationError;
 use super::form::{Draft, dot, kinematic_rows, model_unknowns, state_rows, velocity_dots};
-use crate::analysis::index::reduction;
+use crate::analysis::index::{RestPoint, reduction};
 use crate::mechanics::motion_rows;
 use crate::model::Model;
 
@@ -50,7 +50,20 @@ pub(super) fn extended(model: &Model, cas: &mut Cas) -> Result<Draft, Formulatio
             "the model has no outputs (no servo-constraints)".into(),
         ));
     }
-    let red = reduction(model, cas)?;
+    // The rows the reduction keeps are chosen where motions start, at the static
+    // equilibrium (a crane's rope hangs vertical there), when there is one.
+    let rest = crate::analysis::equilibrium::equilibrium(model, cas, None)
+        .ok()
+        .map(|(eq, target)| RestPoint {
+            values: eq
+                .symbols
+                .iter()
+                .copied()
+                .zip(eq.values.iter().copied())
+                .collect(),
+            outputs: vec![target; model.outputs().len()],
+        });
+    let red = reduction(model, cas, rest.as_ref())?;
     // Reference symbols of the reduction → the formulations' `z_d`, `z_d'`, … (k layout:
     // per output z_d^(0) … z_d^(d_i)).
     let mut renamed: HashMap<Symbol, ExprId> = HashMap::new();
