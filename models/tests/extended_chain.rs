@@ -417,3 +417,31 @@ fn extended_damped_chain_orders_f3() {
     }
     assert!(bad.is_empty(), "below the method's order: {bad:?}");
 }
+
+/// Issue 16: long chains, f = 16 … 32 (index up to 65; the hidden constraints' Jacobian is a
+/// Krylov matrix of condition ≈ 1e22 at f = 32, made orthogonal exactly at compile time),
+/// BDF5 at Δt = 0.01 against the exact elimination along smoothstep s = 2f. Measured
+/// (release): 2.6e-11, 3.5e-11, 4.4e-11, 6.2e-11; the bound is issue 16's 1e-6.
+#[test]
+fn extended_long_chains_f16_to_32() {
+    let mut failures = Vec::new();
+    for f in [16, 20, 24, 32] {
+        let r = reference(f);
+        let tape =
+            chain_tape(f, FormulationKind::Extended).unwrap_or_else(|e| panic!("f = {f}: {e}"));
+        match run(tape, &r, Method::Bdf(5), DT) {
+            Ok(o) => {
+                eprintln!(
+                    "f = {f}: relative e_max {:.3e} (max|F| = {:.3e} N)",
+                    o.e_rel(),
+                    o.f_max
+                );
+                if o.e_rel().is_nan() || o.e_rel() > BOUND {
+                    failures.push(format!("f = {f}: {:e}", o.e_rel()));
+                }
+            }
+            Err(e) => failures.push(format!("f = {f}: {e}")),
+        }
+    }
+    assert!(failures.is_empty(), "{failures:?}");
+}

@@ -1,7 +1,10 @@
 //! A step never allocates: a counting global allocator over 1000 implicit-Euler steps of a
-//! generated model (buffers on the stack).
+//! generated model (buffers on the stack). Only the test's own thread is counted: the test
+//! harness's main thread allocates now and then while it waits (on a loaded machine), which
+//! says nothing about the steps.
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use models::Chain;
@@ -11,9 +14,17 @@ struct Counting;
 
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    /// Whether this thread's allocations count (a const initializer: reading it allocates
+    /// nothing, so the allocator may).
+    static COUNTED: Cell<bool> = const { Cell::new(false) };
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        if COUNTED.with(Cell::get) {
+            ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        }
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
@@ -44,12 +55,14 @@ fn thousand_steps_allocate_nothing() {
     )
     .unwrap();
     let mut k = [0.0; 1];
+    COUNTED.with(|c| c.set(true));
     let before = ALLOCATIONS.load(Ordering::SeqCst);
     for i in 1..=1000 {
         traj.derivatives(i as f64 * 0.01, &mut k);
         it.step(0.01, &k).unwrap();
     }
     let after = ALLOCATIONS.load(Ordering::SeqCst);
+    COUNTED.with(|c| c.set(false));
     assert_eq!(after - before, 0, "allocations during 1000 steps");
     assert!(it.state()[0] > 0.0);
 }

@@ -6,6 +6,9 @@
 //! so neither side allocates: generated code works on fixed-size arrays internally and the
 //! caller owns every buffer.
 
+#[cfg(feature = "std")]
+extern crate alloc;
+
 pub use crate::linalg::SparsePlan;
 
 /// Which form of the inverse model (or the forward model) a DAE is: the one type for this
@@ -51,6 +54,54 @@ impl FormulationKind {
             FormulationKind::Substituted => "substituted",
             FormulationKind::Extended => "extended",
             FormulationKind::Forward => "forward",
+        }
+    }
+}
+
+/// The dummy derivatives of an index-1 form by minimal extension (Mattsson & Söderlind):
+/// the form holds its hidden constraints H (rows `hidden` of F) beside the equations, and as
+/// many *slot* unknowns, which F does not read. The integrator picks as many `candidates`
+/// (differential unknowns) as there are hidden constraints, with ∂H/∂(picked) well
+/// conditioned, and reads the derivative of the j-th picked unknown from slot j instead of
+/// the discretization: that unknown is then fixed by H, and the form has index 1. It starts
+/// from the `initial` pick (the compiler's, at a generic point) unless that pick is poor at
+/// the initial state, and picks again whenever the current pick degrades (dynamic dummy
+/// pivoting), so the form stays regular along the whole motion.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DummyDerivatives<'a> {
+    /// The differential unknowns that may be picked.
+    pub candidates: &'a [u16],
+    /// The rows of F that are hidden constraints (they read no derivative).
+    pub hidden: &'a [u16],
+    /// The slot unknowns, one per hidden constraint.
+    pub slots: &'a [u16],
+    /// The first pick: one candidate per slot (empty: the best at the initial state).
+    pub initial: &'a [u16],
+}
+
+/// The storage of [`DummyDerivatives`] (the compiler's, the tape's).
+#[cfg(feature = "std")]
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct OwnedDummyDerivatives {
+    /// See [`DummyDerivatives::candidates`].
+    pub candidates: alloc::vec::Vec<u16>,
+    /// See [`DummyDerivatives::hidden`].
+    pub hidden: alloc::vec::Vec<u16>,
+    /// See [`DummyDerivatives::slots`].
+    pub slots: alloc::vec::Vec<u16>,
+    /// See [`DummyDerivatives::initial`].
+    pub initial: alloc::vec::Vec<u16>,
+}
+
+#[cfg(feature = "std")]
+impl OwnedDummyDerivatives {
+    /// The borrowed view the integrators read.
+    pub fn as_dummies(&self) -> DummyDerivatives<'_> {
+        DummyDerivatives {
+            candidates: &self.candidates,
+            hidden: &self.hidden,
+            slots: &self.slots,
+            initial: &self.initial,
         }
     }
 }
@@ -145,6 +196,12 @@ pub trait Dae {
     /// A compile-time plan for a sparse LU of the Newton matrix (with
     /// [`Dae::jacobian_values`]), or `None` for dense LU.
     fn sparse_plan(&self) -> Option<SparsePlan<'_>> {
+        None
+    }
+
+    /// The dummy derivatives the integrator picks at run time (index-1 forms by minimal
+    /// extension), or `None`.
+    fn dummy_derivatives(&self) -> Option<DummyDerivatives<'_>> {
         None
     }
 }

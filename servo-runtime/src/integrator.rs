@@ -15,7 +15,8 @@
 // Index loops read like the linear algebra they implement.
 #![allow(clippy::needless_range_loop)]
 
-use crate::dae::Dae;
+use crate::dae::{Dae, DummyDerivatives};
+use crate::dummies::{self, NONE, SWITCH_RATIO};
 use crate::linalg::{
     Singular, equilibrate_rows, lu_factor, lu_solve, reciprocal_power_of_two, sparse_lu_factor,
     sparse_lu_solve,
@@ -138,6 +139,9 @@ pub struct StepStats {
     pub residual_norm: f64,
     /// The weighted norm of the last update (see [`NewtonOptions`]).
     pub update_norm: f64,
+    /// The dummy derivatives were picked anew after this step (index-1 forms with a choice
+    /// of dummies, see [`crate::DummyDerivatives`]).
+    pub dummy_switch: bool,
 }
 
 /// Why a step (or the initialization) failed; `step` counts from 1, 0 is the
@@ -229,13 +233,14 @@ impl Buffers<'_> {
     pub const fn real_len(n: usize, k: usize) -> usize {
         // w, history (5), stage values, stage derivatives, updates, residuals (3 each),
         // ∂F/∂w and ∂F/∂ẇ per stage (3 each), the stage system (9), known signals (3), the
-        // weights of the Newton norm and the column scales (1 each), the row scales (3).
-        n + 5 * n + 12 * n + 6 * n * n + 9 * n * n + 3 * k + 5 * n
+        // weights of the Newton norm and the column scales (1 each), the row scales (3), the
+        // last step's derivative (1).
+        n + 5 * n + 12 * n + 6 * n * n + 9 * n * n + 3 * k + 6 * n
     }
 
-    /// Pivots needed for n unknowns.
+    /// Pivots (and the dummy derivatives' picks) needed for n unknowns.
     pub const fn pivots_len(n: usize) -> usize {
-        3 * n
+        7 * n
     }
 }
 
@@ -261,6 +266,14 @@ pub struct Integrator<'a, D: Dae> {
     /// α₀/Δt of the last accepted one-stage (Euler, BDF) step: its Newton matrix is
     /// `∂F/∂w + scale ∂F/∂ẇ`, with the Jacobians of the last iterate still in the buffer.
     last_scale: Option<f64>,
+    /// Whether the dummy derivatives have been picked (at the first step).
+    picked: bool,
+    /// How often the dummy derivatives were picked anew.
+    switches: usize,
+    /// The number of dummy derivatives (slots), 0 for forms without them.
+    slot_count: usize,
+    /// Whether there are more candidates than slots (a pick to make and to revise).
+    choice: bool,
 }
 
 /// Views of the real buffer.
@@ -282,6 +295,8 @@ struct Work<'b> {
     col_scale: &'b mut [f64],
     /// Per row of the Newton matrix (all stages), its equilibrating power of two.
     row_scale: &'b mut [f64],
+    /// ẇ of the last accepted step (the picked unknowns' from their slots).
+    last_wdot: &'b mut [f64],
 }
 
 fn split<'b>(real: &'b mut [f64], n: usize, kn: usize) -> Work<'b> {
@@ -297,7 +312,8 @@ fn split<'b>(real: &'b mut [f64], n: usize, kn: usize) -> Work<'b> {
     let (known, r) = r.split_at_mut(3 * kn);
     let (weights, r) = r.split_at_mut(n);
     let (col_scale, r) = r.split_at_mut(n);
-    let row_scale = &mut r[..3 * n];
+    let (row_scale, r) = r.split_at_mut(3 * n);
+    let last_wdot = &mut r[..n];
     Work {
         w,
         history,
@@ -312,7 +328,96 @@ fn split<'b>(real: &'b mut [f64], n: usize, kn: usize) -> Work<'b> {
         weights,
         col_scale,
         row_scale,
+        last_wdot,
     }
+}
+
+/// Views of the integer buffer: the LU's row swaps (3n), the dummy derivatives' pick (slot →
+/// unknown) and its inverse (unknown → slot or [`NONE`]), the picking's column order, the
+/// slot unknowns (copied from the DAE, so a step can borrow it mutably).
+struct Picks<'b> {
+    lu: &'b mut [usize],
+    pick: &'b mut [usize],
+    slot_of: &'b mut [usize],
+    cols: &'b mut [usize],
+    slots: &'b mut [usize],
+}
+
+fn split_picks(pivots: &mut [usize], n: usize) -> Picks<'_> {
+    let (lu, r) = pivots.split_at_mut(3 * n);
+    let (pick, r) = r.split_at_mut(n);
+    let (slot_of, r) = r.split_at_mut(n);
+    let (cols, r) = r.split_at_mut(n);
+    Picks {
+        lu,
+        pick,
+        slot_of,
+        cols,
+        slots: &mut r[..n],
+    }
+}
+
+/// The dummy derivatives picked for a step: slot j (unknown `slots[j]`) holds the derivative
+/// of unknown `pick[j]`, and `slot_of[c]` is c's slot ([`NONE`]: c's derivative is the
+/// discretization's). Empty for forms without dummy derivatives.
+#[derive(Clone, Copy)]
+struct Picked<'s> {
+    slots: &'s [usize],
+    pick: &'s [usize],
+    slot_of: &'s [usize],
+}
+
+impl<'s> Picked<'s> {
+    const NONE: Picked<'static> = Picked {
+        slots: &[],
+        pick: &[],
+        slot_of: &[],
+    };
+
+    /// The pick of `count` slots (0: none) from the integer buffer's views.
+    fn new(count: usize, slots: &'s [usize], pick: &'s [usize], slot_of: &'s [usize]) -> Self {
+        if count == 0 {
+            return Picked::NONE;
+        }
+        Picked {
+            slots: &slots[..count],
+            pick: &pick[..count],
+            slot_of,
+        }
+    }
+
+    /// The picked unknowns' derivatives from their slots: `ẇ[pick_j] = w[slot_j]`.
+    fn apply(&self, w: &[f64], wdot: &mut [f64]) {
+        for (s, p) in self.slots.iter().zip(self.pick) {
+            wdot[*p] = w[*s];
+        }
+    }
+
+    /// Whether unknown c's derivative is the discretization's (c not picked).
+    fn discretized(&self, c: usize) -> bool {
+        self.slot_of.get(c).is_none_or(|s| *s == NONE)
+    }
+
+    /// Which slot j unknown c is (c = `slots[j]`), if it is one.
+    fn slot_index(&self, c: usize) -> Option<usize> {
+        self.slots.iter().position(|s| *s == c)
+    }
+
+    /// `(slot, picked unknown)` pairs.
+    fn pairs(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        self.slots.iter().copied().zip(self.pick.iter().copied())
+    }
+}
+
+/// The dummy derivatives' indices are unknowns and rows of an n-dimensional DAE, with one
+/// slot per hidden constraint and at least as many candidates.
+fn dummy_derivatives_fit(d: &DummyDerivatives<'_>, n: usize) -> bool {
+    let inside = |v: &[u16]| v.iter().all(|i| (*i as usize) < n);
+    inside(d.candidates)
+        && inside(d.hidden)
+        && inside(d.slots)
+        && d.slots.len() == d.hidden.len()
+        && d.hidden.len() <= d.candidates.len()
 }
 
 /// `Δt^(k_j − 1)` per unknown j of index k_j into `weights` (all ones without indices), and
@@ -357,9 +462,22 @@ impl<'a, D: Dae> Integrator<'a, D> {
             }
             _ => {}
         }
+        let (slot_count, choice) = match dae.dummy_derivatives() {
+            Some(d) if !dummy_derivatives_fit(&d, n) => {
+                return Err(SolveError::BadArgument(
+                    "the dummy derivatives do not fit the DAE",
+                ));
+            }
+            Some(d) => (d.slots.len(), d.slots.len() < d.candidates.len()),
+            None => (0, false),
+        };
         let real = buffers.real;
         real[..n].copy_from_slice(w0);
         real[n..2 * n].copy_from_slice(w0);
+        split(real, n, kn).last_wdot.fill(0.0);
+        let picks = split_picks(buffers.pivots, n);
+        picks.pick.fill(NONE);
+        picks.slot_of.fill(NONE);
         Ok(Integrator {
             dae,
             method,
@@ -373,7 +491,110 @@ impl<'a, D: Dae> Integrator<'a, D> {
             factored: None,
             last_scale: None,
             last_sparse: false,
+            picked: false,
+            switches: 0,
+            slot_count,
+            choice,
         })
+    }
+
+    /// The dummy derivatives picked for the next step: per slot of
+    /// [`crate::DummyDerivatives::slots`], the unknown whose derivative it holds (empty for
+    /// forms without dummy derivatives, and before the first step).
+    pub fn dummy_pick(&self) -> &[usize] {
+        if self.picked {
+            &self.pivots[3 * self.n..3 * self.n + self.slot_count]
+        } else {
+            &[]
+        }
+    }
+
+    /// Pick the dummy derivatives at the current state: at the first step the DAE's initial
+    /// pick unless it is poor there (see [`pick_best`]), later the best one only when the
+    /// current pick's quality has fallen below [`SWITCH_RATIO`] of it. A slot that changes hands starts from its new unknown's
+    /// derivative in the last step (and holds it in its history, so the next step's
+    /// extrapolation starts there too). Returns whether the pick changed.
+    fn repick<K: FnMut(f64, &mut [f64])>(&mut self, known: &mut K) -> bool {
+        let (n, kn, t) = (self.n, self.kn, self.t);
+        let initial = !self.picked;
+        if self.slot_count == 0 || !(initial || self.choice) {
+            return false;
+        }
+        if initial {
+            let wk = split(self.real, n, kn);
+            let kvec = &mut wk.known[..kn];
+            known(t, kvec);
+            let (dw, dwdot) = (
+                &mut wk.dw[n * n..2 * n * n],
+                &mut wk.dwdot[n * n..2 * n * n],
+            );
+            let work = &mut wk.jac[n * n..2 * n * n];
+            let mut pk = split_picks(self.pivots, n);
+            pick_best(
+                &mut self.dae,
+                t,
+                wk.w,
+                wk.last_wdot,
+                kvec,
+                dw,
+                dwdot,
+                work,
+                &mut pk,
+            );
+            return true;
+        }
+        {
+            let wk = split(self.real, n, kn);
+            let kvec = &mut wk.known[..kn];
+            known(t, kvec);
+            let (dw, dwdot) = (
+                &mut wk.dw[n * n..2 * n * n],
+                &mut wk.dwdot[n * n..2 * n * n],
+            );
+            self.dae.jacobians(t, wk.w, wk.last_wdot, kvec, dw, dwdot);
+        }
+        let Some(d) = self.dae.dummy_derivatives() else {
+            return false;
+        };
+        let nh = self.slot_count;
+        let wk = split(self.real, n, kn);
+        let pk = split_picks(self.pivots, n);
+        let dw = &wk.dw[n * n..2 * n * n];
+        let work = &mut wk.jac[n * n..2 * n * n];
+        // The best pick into slot_of (rebuilt below), the current one kept in cols.
+        let best = &mut pk.slot_of[..nh];
+        let q_best = dummies::best_pick(dw, n, &d, work, pk.cols, best);
+        let changed = if q_best > 0.0 {
+            let q_now = dummies::pick_quality(dw, n, &d, &pk.pick[..nh], work, pk.cols);
+            pk.cols[..nh].copy_from_slice(&pk.pick[..nh]);
+            q_now < SWITCH_RATIO * q_best && dummies::reassign(&mut pk.pick[..nh], best)
+        } else {
+            false
+        };
+        for (j, s) in d.slots.iter().enumerate() {
+            pk.slots[j] = *s as usize;
+        }
+        pk.slot_of.fill(NONE);
+        for j in 0..nh {
+            pk.slot_of[pk.pick[j]] = j;
+        }
+        if changed {
+            for j in 0..nh {
+                if pk.pick[j] != pk.cols[j] {
+                    let (slot, value) = (pk.slots[j], wk.last_wdot[pk.pick[j]]);
+                    wk.w[slot] = value;
+                    for h in 0..5 {
+                        wk.history[h * n + slot] = value;
+                    }
+                }
+            }
+        }
+        changed
+    }
+
+    /// How often the dummy derivatives were picked anew during the run.
+    pub fn dummy_switches(&self) -> usize {
+        self.switches
     }
 
     /// The current (last accepted) state.
@@ -427,6 +648,16 @@ impl<'a, D: Dae> Integrator<'a, D> {
         for i in 0..n * n {
             out[i] = self.real[dw_at + i] + scale * self.real[dwdot_at + i];
         }
+        // The picked dummy derivatives: no ∂F/∂ẇ term in their unknowns' columns, theirs in
+        // their slots'.
+        let pick = &self.pivots[3 * n..3 * n + self.slot_count];
+        let slots = &self.pivots[6 * n..6 * n + self.slot_count];
+        for (p, slot) in pick.iter().zip(slots) {
+            for r in 0..n {
+                out[r * n + p] -= scale * self.real[dwdot_at + r * n + p];
+                out[r * n + slot] += self.real[dwdot_at + r * n + p];
+            }
+        }
         true
     }
 
@@ -449,7 +680,12 @@ impl<'a, D: Dae> Integrator<'a, D> {
             let wk = split(self.real, self.n, self.kn);
             index_weights(self.dae.unknown_indices(), dt, wk.weights, wk.col_scale);
         }
-        let stats = match self.method {
+        if !self.picked {
+            self.repick(&mut known);
+            self.picked = true;
+        }
+        let mut stages = None;
+        let mut stats = match self.method {
             Method::ImplicitEuler | Method::LinearImplicitEuler => {
                 let st = self.multistep(dt, 1, &mut known)?;
                 self.last_scale = Some(BDF[0][0] / dt);
@@ -458,6 +694,7 @@ impl<'a, D: Dae> Integrator<'a, D> {
             Method::Bdf(k) => {
                 let k = k as usize;
                 if step < k {
+                    stages = Some(3);
                     self.radau_step(dt, 3, &mut known)?
                 } else {
                     let st = self.multistep(dt, k, &mut known)?;
@@ -465,16 +702,31 @@ impl<'a, D: Dae> Integrator<'a, D> {
                     st
                 }
             }
-            Method::RadauIIA(s) => self.radau_step(dt, s as usize, &mut known)?,
+            Method::RadauIIA(s) => {
+                stages = Some(s as usize);
+                self.radau_step(dt, s as usize, &mut known)?
+            }
         };
-        // Accept: shift the history (newest first) and move time.
+        // Accept: shift the history (newest first) and move time; keep the step's ẇ (the
+        // last stage's for Radau IIA, the picked unknowns' from their slots).
         let n = self.n;
         let wk = split(self.real, n, self.kn);
         wk.history.copy_within(0..4 * n, n);
         wk.history[..n].copy_from_slice(&wk.stage[..n]);
         wk.w.copy_from_slice(&wk.stage[..n]);
+        let last = stages.map_or(0, |s| (s - 1) * n);
+        wk.last_wdot.copy_from_slice(&wk.kdot[last..last + n]);
+        {
+            let pk = split_picks(self.pivots, n);
+            Picked::new(self.slot_count, pk.slots, pk.pick, pk.slot_of).apply(wk.w, wk.last_wdot);
+        }
         self.t += dt;
         self.steps = step;
+        if self.repick(&mut known) {
+            self.switches += 1;
+            self.factored = None;
+            stats.dummy_switch = true;
+        }
         Ok(stats)
     }
 
@@ -546,6 +798,9 @@ impl<'a, D: Dae> Integrator<'a, D> {
             trial[i] = guess;
             wdot[i] = (alpha[0] * trial[i] + b) / dt;
         }
+        let pk = split_picks(self.pivots, n);
+        let picked = Picked::new(self.slot_count, pk.slots, pk.pick, pk.slot_of);
+        picked.apply(trial, wdot);
         let (f, rest) = wk.g.split_at_mut(n);
         let row_sums = &mut rest[..n];
         // Dense path: dw, dwdot, jac (n² each). Sparse path: the pattern values in dw, dwdot,
@@ -574,12 +829,13 @@ impl<'a, D: Dae> Integrator<'a, D> {
             dwdot,
             jac,
             lu_vals,
-            pivots: self.pivots,
+            pivots: pk.lu,
             factored: &mut self.factored,
             last_sparse: &mut self.last_sparse,
             weights: wk.weights,
             col_scale: wk.col_scale,
             row_scale: &mut wk.row_scale[..n],
+            picked,
         };
         let limits = Limits {
             max_iterations: self.options.max_iterations,
@@ -614,6 +870,8 @@ impl<'a, D: Dae> Integrator<'a, D> {
             *v = 0.0;
         }
         let constant = self.dae.jacobian_is_constant();
+        let pk = split_picks(self.pivots, n);
+        let picked = Picked::new(self.slot_count, pk.slots, pk.pick, pk.slot_of);
         let mut system = Stages {
             dae: &mut self.dae,
             constant,
@@ -633,10 +891,11 @@ impl<'a, D: Dae> Integrator<'a, D> {
             dw: wk.dw,
             dwdot: wk.dwdot,
             jac: wk.jac,
-            pivots: self.pivots,
+            pivots: pk.lu,
             weights: wk.weights,
             col_scale: wk.col_scale,
             row_scale: wk.row_scale,
+            picked,
         };
         system.stage_values();
         system.residuals();
@@ -702,6 +961,26 @@ struct OneStage<'s, D: Dae> {
     /// The column and row scales of the dense Newton matrix.
     col_scale: &'s [f64],
     row_scale: &'s mut [f64],
+    /// The dummy derivatives picked (their unknowns' ẇ read from the slots).
+    picked: Picked<'s>,
+}
+
+impl<D: Dae> OneStage<'_, D> {
+    /// Entry (r, c) of the Newton matrix `∂F/∂w + (α₀/Δt) ∂F/∂ẇ` with the picked dummy
+    /// derivatives: a picked unknown's column has no ∂F/∂ẇ term, and its slot's column
+    /// gains it (ẇ_picked = w_slot).
+    fn entry(&self, r: usize, c: usize) -> f64 {
+        let n = self.trial.len();
+        let i = r * n + c;
+        let mut v = self.dw[i];
+        if self.picked.discretized(c) {
+            v += self.scale * self.dwdot[i];
+        }
+        if let Some(j) = self.picked.slot_index(c) {
+            v += self.dwdot[r * n + self.picked.pick[j]];
+        }
+        v
+    }
 }
 
 impl<D: Dae> System for OneStage<'_, D> {
@@ -714,7 +993,8 @@ impl<D: Dae> System for OneStage<'_, D> {
         let n = self.trial.len();
         let (t, scale) = (self.t, self.scale);
         self.sparse = false;
-        if self.dae.sparse_plan().is_some()
+        if self.picked.slots.is_empty()
+            && self.dae.sparse_plan().is_some()
             && self
                 .dae
                 .jacobian_values(t, self.trial, self.wdot, self.known, self.dw, self.dwdot)
@@ -734,10 +1014,18 @@ impl<D: Dae> System for OneStage<'_, D> {
         if !self.sparse {
             self.dae
                 .jacobians(t, self.trial, self.wdot, self.known, self.dw, self.dwdot);
-            for r in 0..n {
-                for c in 0..n {
-                    let i = r * n + c;
-                    self.jac[i] = (self.dw[i] + scale * self.dwdot[i]) * self.col_scale[c];
+            if self.picked.slots.is_empty() {
+                for r in 0..n {
+                    for c in 0..n {
+                        let i = r * n + c;
+                        self.jac[i] = (self.dw[i] + scale * self.dwdot[i]) * self.col_scale[c];
+                    }
+                }
+            } else {
+                for r in 0..n {
+                    for c in 0..n {
+                        self.jac[r * n + c] = self.entry(r, c) * self.col_scale[c];
+                    }
                 }
             }
             equilibrate_rows(self.jac, n, self.row_scale);
@@ -778,6 +1066,7 @@ impl<D: Dae> System for OneStage<'_, D> {
             self.wdot[i] = (self.alpha0 * self.trial[i] + self.beta[i]) / self.dt;
             norm = nan_max(norm, weighted(self.dx[i], self.trial[i], self.weights[i]));
         }
+        self.picked.apply(self.trial, self.wdot);
         self.dae
             .residual(self.t, self.trial, self.wdot, self.known, self.f);
         norm
@@ -788,6 +1077,15 @@ impl<D: Dae> System for OneStage<'_, D> {
     }
 
     fn backward_ok(&mut self, tol: f64) -> bool {
+        if !self.picked.slots.is_empty() {
+            let n = self.trial.len();
+            return (0..n).all(|r| {
+                let row: f64 = (0..n)
+                    .map(|c| self.entry(r, c).abs() * (1.0 + self.trial[c].abs()))
+                    .sum();
+                self.f[r].abs() <= tol * (1.0 + row)
+            });
+        }
         if !self.sparse {
             return newton::backward_ok_dense(
                 self.f,
@@ -844,6 +1142,8 @@ struct Stages<'s, D: Dae> {
     /// stage system.
     col_scale: &'s [f64],
     row_scale: &'s mut [f64],
+    /// The dummy derivatives picked.
+    picked: Picked<'s>,
 }
 
 impl<D: Dae> Stages<'_, D> {
@@ -865,14 +1165,45 @@ impl<D: Dae> Stages<'_, D> {
     fn residuals(&mut self) {
         let (n, kn) = (self.n, self.kn);
         for i in 0..self.s {
+            let stage = &self.stage[i * n..(i + 1) * n];
+            // ẇ as F reads it: K_i, the picked unknowns' from their slots' stage values (in
+            // dx[..n], free outside `update`).
+            let wdot = if self.picked.slots.is_empty() {
+                &self.kdot[i * n..(i + 1) * n]
+            } else {
+                let wdot = &mut self.dx[..n];
+                wdot.copy_from_slice(&self.kdot[i * n..(i + 1) * n]);
+                self.picked.apply(stage, wdot);
+                &self.dx[..n]
+            };
             self.dae.residual(
                 self.t + self.c[i] * self.dt,
-                &self.stage[i * n..(i + 1) * n],
-                &self.kdot[i * n..(i + 1) * n],
+                stage,
+                wdot,
                 &self.known[i * kn..(i + 1) * kn],
                 &mut self.g[i * n..(i + 1) * n],
             );
         }
+    }
+
+    /// Entry (r, q) of block (i, j) of the stage system, `h a_ij ∂F/∂w(i) + δ_ij ∂F/∂ẇ(i)`,
+    /// with the picked dummy derivatives (a picked unknown's ẇ is its slot's stage value,
+    /// whose dependence on K_j is h a_ij).
+    fn entry(&self, i: usize, j: usize, r: usize, q: usize) -> f64 {
+        let n = self.n;
+        let (dwi, dwdi) = (
+            &self.dw[i * n * n..(i + 1) * n * n],
+            &self.dwdot[i * n * n..(i + 1) * n * n],
+        );
+        let h = self.dt * self.a[i][j];
+        let mut v = h * dwi[r * n + q];
+        if i == j && self.picked.discretized(q) {
+            v += dwdi[r * n + q];
+        }
+        if let Some(k) = self.picked.slot_index(q) {
+            v += h * dwdi[r * n + self.picked.pick[k]];
+        }
+        v
     }
 }
 
@@ -885,25 +1216,33 @@ impl<D: Dae> System for Stages<'_, D> {
         let (s, n, kn, dt) = (self.s, self.n, self.kn, self.dt);
         let m = s * n;
         for i in 0..s {
-            let (dwi, dwdi) = (
-                &mut self.dw[i * n * n..(i + 1) * n * n],
-                &mut self.dwdot[i * n * n..(i + 1) * n * n],
-            );
-            self.dae.jacobians(
-                self.t + self.c[i] * dt,
-                &self.stage[i * n..(i + 1) * n],
-                &self.kdot[i * n..(i + 1) * n],
-                &self.known[i * kn..(i + 1) * kn],
-                dwi,
-                dwdi,
-            );
+            let t = self.t + self.c[i] * dt;
+            if self.picked.slots.is_empty() {
+                self.dae.jacobians(
+                    t,
+                    &self.stage[i * n..(i + 1) * n],
+                    &self.kdot[i * n..(i + 1) * n],
+                    &self.known[i * kn..(i + 1) * kn],
+                    &mut self.dw[i * n * n..(i + 1) * n * n],
+                    &mut self.dwdot[i * n * n..(i + 1) * n * n],
+                );
+            } else {
+                let wdot = &mut self.dx[..n];
+                wdot.copy_from_slice(&self.kdot[i * n..(i + 1) * n]);
+                self.picked.apply(&self.stage[i * n..(i + 1) * n], wdot);
+                self.dae.jacobians(
+                    t,
+                    &self.stage[i * n..(i + 1) * n],
+                    wdot,
+                    &self.known[i * kn..(i + 1) * kn],
+                    &mut self.dw[i * n * n..(i + 1) * n * n],
+                    &mut self.dwdot[i * n * n..(i + 1) * n * n],
+                );
+            }
             for j in 0..s {
                 for r in 0..n {
                     for q in 0..n {
-                        let mut v = dt * self.a[i][j] * dwi[r * n + q];
-                        if i == j {
-                            v += dwdi[r * n + q];
-                        }
+                        let v = self.entry(i, j, r, q);
                         self.jac[(i * n + r) * m + j * n + q] = v * self.col_scale[q];
                     }
                 }
@@ -952,16 +1291,13 @@ impl<D: Dae> System for Stages<'_, D> {
     /// Per stage, with that stage's rows of the stage system (the LU overwrote `jac`, so
     /// they are formed again from `dw`, `dwdot`).
     fn backward_ok(&mut self, tol: f64) -> bool {
-        let (s, n, dt) = (self.s, self.n, self.dt);
+        let (s, n) = (self.s, self.n);
         (0..s).all(|i| {
             (0..n).all(|r| {
                 let mut row = 0.0;
                 for j in 0..s {
                     for q in 0..n {
-                        let mut v = dt * self.a[i][j] * self.dw[i * n * n + r * n + q];
-                        if i == j {
-                            v += self.dwdot[i * n * n + r * n + q];
-                        }
+                        let v = self.entry(i, j, r, q);
                         row += v.abs() * (1.0 + self.stage[j * n + q].abs());
                     }
                 }
@@ -978,9 +1314,12 @@ struct Equilibrium<'s, D: Dae> {
     t0: f64,
     known: &'s [f64],
     w: &'s mut [f64],
-    zero: &'s [f64],
-    /// The homotopy's shift: the system is `F(t0, w, 0, k0) − shift = 0`.
+    /// ẇ: zero (at rest), the picked unknowns' from their slots.
+    wdot: &'s mut [f64],
+    /// The homotopy's shift: the system is `F(t0, w, ẇ, k0) − shift = 0`.
     shift: &'s [f64],
+    /// The dummy derivatives picked.
+    picked: Picked<'s>,
     /// The Jacobians do not depend on the iterate.
     constant: bool,
     f: &'s mut [f64],
@@ -998,8 +1337,13 @@ impl<D: Dae> System for Equilibrium<'_, D> {
         }
         let n = self.w.len();
         self.dae
-            .jacobians(self.t0, self.w, self.zero, self.known, self.dw, self.dwdot);
+            .jacobians(self.t0, self.w, self.wdot, self.known, self.dw, self.dwdot);
         self.lu.copy_from_slice(self.dw);
+        for (slot, p) in self.picked.pairs() {
+            for r in 0..n {
+                self.lu[r * n + slot] += self.dwdot[r * n + p];
+            }
+        }
         lu_factor(self.lu, n, self.pivots)
     }
 
@@ -1023,7 +1367,22 @@ impl<D: Dae> System for Equilibrium<'_, D> {
     }
 
     fn backward_ok(&mut self, tol: f64) -> bool {
-        newton::backward_ok_dense(self.f, self.dw, None, self.w, tol)
+        if self.picked.slots.is_empty() {
+            return newton::backward_ok_dense(self.f, self.dw, None, self.w, tol);
+        }
+        let n = self.w.len();
+        (0..n).all(|r| {
+            let row: f64 = (0..n)
+                .map(|c| {
+                    let mut v = self.dw[r * n + c];
+                    if let Some(j) = self.picked.slot_index(c) {
+                        v += self.dwdot[r * n + self.picked.pick[j]];
+                    }
+                    v.abs() * (1.0 + self.w[c].abs())
+                })
+                .sum();
+            self.f[r].abs() <= tol * (1.0 + row)
+        })
     }
 
     fn backtrack(&mut self) -> f64 {
@@ -1039,10 +1398,12 @@ impl<D: Dae> System for Equilibrium<'_, D> {
 }
 
 impl<D: Dae> Equilibrium<'_, D> {
-    /// `f ← F(t0, w, 0, k0) − shift`.
+    /// `f ← F(t0, w, ẇ, k0) − shift`, ẇ zero but for the picked unknowns'.
     fn residual(&mut self) {
+        self.wdot.fill(0.0);
+        self.picked.apply(self.w, self.wdot);
         self.dae
-            .residual(self.t0, self.w, self.zero, self.known, self.f);
+            .residual(self.t0, self.w, self.wdot, self.known, self.f);
         for (f, s) in self.f.iter_mut().zip(self.shift) {
             *f -= s;
         }
@@ -1084,6 +1445,13 @@ pub fn consistent_initial_values<D: Dae>(
             "known-signal length does not fit the DAE",
         ));
     }
+    if let Some(d) = dae.dummy_derivatives()
+        && !dummy_derivatives_fit(&d, n)
+    {
+        return Err(SolveError::BadArgument(
+            "the dummy derivatives do not fit the DAE",
+        ));
+    }
     let nn = n * n;
     let (zero, rest) = buffers.real.split_at_mut(n);
     let (f, rest) = rest.split_at_mut(n);
@@ -1095,6 +1463,10 @@ pub fn consistent_initial_values<D: Dae>(
     let (dwdot, rest) = rest.split_at_mut(nn);
     let lu = &mut rest[..nn];
     zero.iter_mut().for_each(|x| *x = 0.0);
+    // F at the guess, with the picked unknowns' ẇ from their slots (picked there).
+    let mut picks = split_picks(buffers.pivots, n);
+    let count = pick_best(dae, t0, w, zero, k0, dw, dwdot, lu, &mut picks);
+    Picked::new(count, picks.slots, picks.pick, picks.slot_of).apply(w, zero);
     dae.residual(t0, w, zero, k0, f_guess);
     guess.copy_from_slice(w);
     let affine = dae.jacobian_is_constant();
@@ -1124,7 +1496,7 @@ pub fn consistent_initial_values<D: Dae>(
             dw,
             dwdot,
             lu,
-            buffers.pivots,
+            &mut picks,
             options,
         );
         if let Ok(its) = outcome {
@@ -1132,6 +1504,59 @@ pub fn consistent_initial_values<D: Dae>(
         }
     }
     outcome.map(|_| iterations)
+}
+
+/// The first pick of dummy derivatives at (t, w) into `picks`, the slots copied and
+/// `slot_of` rebuilt: the DAE's initial pick, unless its quality there is below
+/// [`SWITCH_RATIO`] of the best pick's (see `dummies`), then the best. Returns the number of
+/// slots (0 for a form without dummy derivatives). `work` holds the picking's matrix
+/// (≥ n_h · n_c reals).
+#[allow(clippy::too_many_arguments)]
+fn pick_best<D: Dae>(
+    dae: &mut D,
+    t: f64,
+    w: &[f64],
+    wdot: &[f64],
+    k: &[f64],
+    dw: &mut [f64],
+    dwdot: &mut [f64],
+    work: &mut [f64],
+    picks: &mut Picks<'_>,
+) -> usize {
+    let n = w.len();
+    if dae.dummy_derivatives().is_none_or(|d| d.slots.is_empty()) {
+        return 0;
+    }
+    dae.jacobians(t, w, wdot, k, dw, dwdot);
+    let Some(d) = dae.dummy_derivatives() else {
+        return 0;
+    };
+    let nh = d.slots.len();
+    // The best pick into slot_of (rebuilt below); the initial one where it is good enough.
+    let best = &mut picks.slot_of[..nh];
+    let q_best = dummies::best_pick(dw, n, &d, work, picks.cols, best);
+    let initial_fits = d.initial.len() == nh && d.initial.iter().all(|c| d.candidates.contains(c));
+    for j in 0..nh {
+        picks.pick[j] = if initial_fits {
+            d.initial[j] as usize
+        } else {
+            best[j]
+        };
+    }
+    if initial_fits {
+        let q = dummies::pick_quality(dw, n, &d, &picks.pick[..nh], work, picks.cols);
+        if q < SWITCH_RATIO * q_best {
+            picks.pick[..nh].copy_from_slice(&picks.slot_of[..nh]);
+        }
+    }
+    for (j, s) in d.slots.iter().enumerate() {
+        picks.slots[j] = *s as usize;
+    }
+    picks.slot_of.fill(NONE);
+    for j in 0..nh {
+        picks.slot_of[picks.pick[j]] = j;
+    }
+    nh
 }
 
 /// The Newton homotopy of [`consistent_initial_values`] in `stages` stages (1: Newton's
@@ -1144,7 +1569,7 @@ fn homotopy<D: Dae>(
     w: &mut [f64],
     stages: usize,
     damped: bool,
-    zero: &[f64],
+    zero: &mut [f64],
     f_guess: &[f64],
     shift: &mut [f64],
     f: &mut [f64],
@@ -1152,30 +1577,36 @@ fn homotopy<D: Dae>(
     dw: &mut [f64],
     dwdot: &mut [f64],
     lu: &mut [f64],
-    pivots: &mut [usize],
+    picks: &mut Picks<'_>,
     options: NewtonOptions,
 ) -> Result<usize, SolveError> {
     let dae_constant = dae.jacobian_is_constant();
     let mut iterations = 0;
+    // Each stage picks the dummy derivatives where it starts. At rest every slot is zero
+    // whatever the pick, so the solution does not depend on it; only the Newton matrix's
+    // regularity on the way does.
     for stage in 1..=stages {
         let rest_of_guess = 1.0 - stage as f64 / stages as f64;
         for (s, f0) in shift.iter_mut().zip(f_guess.iter()) {
             *s = rest_of_guess * f0;
         }
+        let count = pick_best(dae, t0, w, zero, k0, dw, dwdot, lu, picks);
+        let picked = Picked::new(count, picks.slots, picks.pick, picks.slot_of);
         let mut system = Equilibrium {
             dae: &mut *dae,
             t0,
             known: k0,
             w: &mut *w,
-            zero,
+            wdot: &mut *zero,
             shift,
+            picked,
             constant: dae_constant,
             f: &mut *f,
             dx: &mut *dx,
             dw: &mut *dw,
             dwdot: &mut *dwdot,
             lu: &mut *lu,
-            pivots: &mut *pivots,
+            pivots: &mut *picks.lu,
         };
         system.residual();
         let limits = Limits {

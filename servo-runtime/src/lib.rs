@@ -11,6 +11,7 @@
 
 pub mod analysis;
 pub mod dae;
+pub mod dummies;
 pub mod integrator;
 pub mod linalg;
 pub mod math;
@@ -23,7 +24,9 @@ pub mod tape;
 pub mod trajectory;
 
 pub use analysis::{ModelAnalysis, Realization};
-pub use dae::{Dae, FormulationKind, Sparsity};
+#[cfg(feature = "std")]
+pub use dae::OwnedDummyDerivatives;
+pub use dae::{Dae, DummyDerivatives, FormulationKind, Sparsity};
 pub use integrator::{
     Buffers, Integrator, Method, NewtonOptions, SolveError, StepStats, consistent_initial_values,
 };

@@ -10,7 +10,7 @@
 use std::string::String;
 use std::vec::Vec;
 
-use crate::dae::{Dae, FormulationKind, Sparsity};
+use crate::dae::{Dae, DummyDerivatives, FormulationKind, OwnedDummyDerivatives, Sparsity};
 use crate::linalg::{OwnedPlan, SparsePlan};
 use crate::math;
 
@@ -128,6 +128,8 @@ pub struct TapeDae {
     pub plan: Option<OwnedPlan>,
     /// The index of each unknown ([`Dae::unknown_indices`]; empty: unknown).
     pub unknown_indices: Vec<u8>,
+    /// The dummy derivatives ([`Dae::dummy_derivatives`]).
+    pub dummy_derivatives: Option<OwnedDummyDerivatives>,
     scratch: Vec<f64>,
 }
 
@@ -162,6 +164,7 @@ impl TapeDae {
             constant_jacobian,
             plan: None,
             unknown_indices: Vec::new(),
+            dummy_derivatives: None,
             scratch: vec_of(size),
         }
     }
@@ -209,6 +212,11 @@ impl Dae for TapeDae {
     }
     fn unknown_indices(&self) -> &[u8] {
         &self.unknown_indices
+    }
+    fn dummy_derivatives(&self) -> Option<DummyDerivatives<'_>> {
+        self.dummy_derivatives
+            .as_ref()
+            .map(OwnedDummyDerivatives::as_dummies)
     }
     fn jacobian_is_constant(&self) -> bool {
         self.constant_jacobian

@@ -69,7 +69,7 @@ impl core::fmt::Display for TrajectoryError {
 
 impl Smoothstep {
     /// The largest supported s.
-    pub const MAX_S: usize = 30;
+    pub const MAX_S: usize = 64;
 
     /// Build; errors on `tf ≤ t0`, non-finite values or `s > MAX_S`.
     pub fn new(
@@ -98,20 +98,49 @@ impl Smoothstep {
                 .map(|k| binomial(n, k) * powi(tau, k) * powi(u, n - k))
                 .sum();
         }
-        // D^m [τ^s (1−τ)^s], m = j − 1.
+        // D^m [τ^s (1−τ)^s], m = j − 1, by Rodrigues' formula for the Jacobi polynomials
+        // P_n^(a,a) (x = 2τ − 1), which the three-term recurrence evaluates stably (the
+        // Leibniz sum alternates and loses all digits for s ≳ 30 at middle orders):
+        //   m ≤ s:      (−1)^m m! (τ(1−τ))^(s−m) P_m^(s−m, s−m)(x),
+        //   s < m ≤ 2s: (−1)^s m! P_(2s−m)^(m−s, m−s)(x).
         let m = j - 1;
-        let mut acc = 0.0;
-        for i in 0..=m {
-            let (a, b) = (i, m - i);
-            if a > s || b > s {
-                continue;
-            }
-            let left = falling(s, a) * powi(tau, s - a);
-            let right = falling(s, b) * powi(u, s - b) * if b % 2 == 0 { 1.0 } else { -1.0 };
-            acc += binomial(m, i) * left * right;
+        if m > 2 * s {
+            return 0.0;
         }
-        (2 * s + 1) as f64 * binomial(2 * s, s) * acc
+        let x = 2.0 * tau - 1.0;
+        let (n, a, envelope, sign) = if m <= s {
+            let odd = m % 2 == 1;
+            (m, s - m, powi(tau * u, s - m), if odd { -1.0 } else { 1.0 })
+        } else {
+            (2 * s - m, m - s, 1.0, if s % 2 == 1 { -1.0 } else { 1.0 })
+        };
+        let factorial: f64 = (1..=m).map(|q| q as f64).product();
+        // (2s + 1) C(2s, s) m! in one product of moderate factors (no overflow before the
+        // end for s ≤ MAX_S).
+        let lead = (2 * s + 1) as f64 * binomial(2 * s, s) * factorial;
+        sign * lead * envelope * jacobi_symmetric(n, a, x)
     }
+}
+
+/// P_n^(a,a)(x), the Jacobi (Gegenbauer) polynomial with α = β = a, by the three-term
+/// recurrence 2k(k+2a)(2k+2a−2) P_k = (2k+2a−1)(2k+2a)(2k+2a−2) x P_(k−1)
+/// − 2(k+a−1)²(2k+2a) P_(k−2), from P_0 = 1, P_1 = (a+1) x.
+fn jacobi_symmetric(n: usize, a: usize, x: f64) -> f64 {
+    let a = a as f64;
+    let (mut p0, mut p1) = (1.0, (a + 1.0) * x);
+    if n == 0 {
+        return p0;
+    }
+    for k in 2..=n {
+        let k = k as f64;
+        let c = 2.0 * k + 2.0 * a;
+        let next = ((c - 1.0) * c * (c - 2.0) * x * p1
+            - 2.0 * (k + a - 1.0) * (k + a - 1.0) * c * p0)
+            / (2.0 * k * (k + 2.0 * a) * (c - 2.0));
+        p0 = p1;
+        p1 = next;
+    }
+    p1
 }
 
 fn binomial(n: usize, k: usize) -> f64 {
@@ -127,6 +156,7 @@ fn binomial(n: usize, k: usize) -> f64 {
 }
 
 /// n (n−1) … (n−k+1).
+#[cfg(test)]
 fn falling(n: usize, k: usize) -> f64 {
     (0..k).map(|q| (n - q) as f64).product()
 }
@@ -218,9 +248,41 @@ mod tests {
         }
     }
 
+    /// s = 64 (the 32-mass chain needs p^(j) up to j = 64): exact values of the monomial
+    /// form in rationals (Python's fractions, dyadic τ). The Leibniz sum this replaced was off
+    /// by factors up to 170 at middle orders.
+    #[test]
+    fn large_s_derivatives_are_exact_to_rounding() {
+        let p = Smoothstep::new(0.0, 1.0, 0.0, 1.0, 64).unwrap();
+        let exact = [
+            (0.375, 1, 0.1459614784703703),
+            (0.375, 20, 7.772964216601235e+33),
+            (0.375, 41, -6.169041673516431e+76),
+            (0.375, 64, 1.6491309659480234e+125),
+            (0.375, 65, -3.2880851835337283e+127),
+            (0.375, 90, 1.8279597093107734e+180),
+            (0.375, 129, 1.1914507711874142e+255),
+            (0.8125, 1, 1.5512903070994465e-13),
+            (0.8125, 20, 8.648021480093428e+28),
+            (0.8125, 41, -2.5015694242667207e+74),
+            (0.8125, 64, -1.1386991665039767e+125),
+            (0.8125, 65, 3.9981061955767483e+127),
+            (0.8125, 90, -6.832784354536734e+182),
+            (0.8125, 129, 1.1914507711874142e+255),
+        ];
+        for (tau, j, v) in exact {
+            let got = p.polynomial_derivative(tau, j);
+            assert!(
+                ((got - v) / v).abs() < 1e-12,
+                "τ = {tau}, j = {j}: {got:e} vs {v:e}"
+            );
+        }
+        assert_eq!(p.polynomial_derivative(0.5, 130), 0.0);
+    }
+
     #[test]
     fn end_conditions_hold_for_large_s() {
-        for s in [1, 4, 10, 20, 30] {
+        for s in [1, 4, 10, 20, 30, 64] {
             let p = Smoothstep::new(0.0, 1.0, 0.0, 1.0, s).unwrap();
             assert!((p.polynomial_derivative(1.0, 0) - 1.0).abs() < 1e-14);
             assert_eq!(p.polynomial_derivative(0.0, 0), 0.0);

@@ -1,12 +1,13 @@
 //! A formulation compiled once for every back end: the whole numeric contract between the
 //! compiler and everything that runs a model. The generated Rust ([`super::rust`]) renders
 //! these programs, the run-time tape ([`super::tape`]) lowers them, and the CLI evaluates the
-//! outputs and the recovered variables from them; none of them needs the CAS afterwards.
+//! outputs, the recovered variables and the model's constraints (its check of a solution)
+//! from them; none of them needs the CAS afterwards.
 
 use std::collections::HashSet;
 
 use servo_cas::{CasError, ExprId, Program, Symbol};
-use servo_runtime::{FormulationKind, OwnedPlan};
+use servo_runtime::{FormulationKind, OwnedDummyDerivatives, OwnedPlan};
 
 use crate::formulation::Formulation;
 
@@ -63,7 +64,7 @@ pub struct Compiled {
     pub parameters: Vec<String>,
     /// The values the model is taken at (defaults, or `Model::with_parameters`).
     pub parameter_values: Vec<f64>,
-    /// Unknown names (`x1`, `der(x1)`, `lambda1`, `F`, `ddt(x1)`).
+    /// Unknown names (`x1`, `der(x1)`, `lambda1`, `F`, `#dummy1`).
     pub unknowns: Vec<String>,
     /// Known-signal names (`z_d`, `z_d'`, …; the inputs for the forward model).
     pub known: Vec<String>,
@@ -90,8 +91,11 @@ pub struct Compiled {
     pub dw_pattern: Vec<(u16, u16)>,
     /// Structurally non-zero (row, column) entries of ∂F/∂ẇ.
     pub dwdot_pattern: Vec<(u16, u16)>,
-    /// The sparse Newton plan, from [`super::sparse::SPARSE_FROM`] unknowns on.
+    /// The sparse Newton plan, from [`super::sparse::SPARSE_FROM`] unknowns on (not for a
+    /// form with dummy derivatives, whose Newton matrix changes with the pick).
     pub plan: Option<OwnedPlan>,
+    /// The dummy derivatives the integrator picks at run time (the extended form).
+    pub dummy_derivatives: Option<OwnedDummyDerivatives>,
     /// Output names.
     pub output_names: Vec<String>,
     /// The model's outputs z in terms of the inputs of the bodies.
@@ -103,6 +107,18 @@ pub struct Compiled {
     /// states, inputs, multipliers), by name, with where each value comes from (`None`: not
     /// part of this formulation's solution).
     pub variables: Vec<(String, Option<Source>)>,
+    /// The model's constraints, the check of a solution whatever the form eliminated
+    /// (DESIGN.md, "Diagnostics users rely on"). Unlike the bodies above it reads the model's
+    /// own variables: the parameters, t, then the values of [`Compiled::variables`] as
+    /// [`Compiled::eval_variables`] returns them (the substituted form's replaced
+    /// coordinates recovered). Its outputs are the model's outputs z(y), one per output (the
+    /// servo-constraints are z(y) − z_d(t)), then the geometric constraints c_g(y).
+    pub constraints: Program,
+    /// ∂c_g/∂y over the inputs of [`Compiled::constraints`], row-major: a row per geometric
+    /// constraint, a column per coordinate (the coordinates are the first variables).
+    pub constraint_jacobian: Program,
+    /// Each geometric constraint, printed (for messages).
+    pub geometric_constraint_text: Vec<String>,
 }
 
 impl Compiled {
@@ -128,6 +144,10 @@ impl Compiled {
             output_names,
             outputs,
             variables,
+            dummy_derivatives,
+            output_functions,
+            geometric_constraints,
+            geometric_gradient,
             ..
         } = f;
         // Hoisting and compiling build nodes too: this stage gets a budget of its own.
@@ -175,6 +195,20 @@ impl Compiled {
         let recovered_exprs: Vec<ExprId> = recovered.iter().map(|(_, e)| *e).collect();
         let recovered_program =
             Program::compile(&mut cas, &inputs, &recovered_exprs).map_err(fail)?;
+        // The constraints read the model's variables, not the bodies' inputs.
+        let mut model_inputs = parameters.clone();
+        model_inputs.push(time);
+        model_inputs.extend(&variables);
+        let mut constraint_exprs = output_functions;
+        constraint_exprs.extend(&geometric_constraints);
+        let constraints =
+            Program::compile(&mut cas, &model_inputs, &constraint_exprs).map_err(fail)?;
+        let constraint_jacobian =
+            Program::compile(&mut cas, &model_inputs, &geometric_gradient).map_err(fail)?;
+        let geometric_constraint_text = geometric_constraints
+            .iter()
+            .map(|e| cas.print(*e))
+            .collect();
         let variables = variables
             .iter()
             .map(|v| {
@@ -195,7 +229,11 @@ impl Compiled {
         let unknown_indices =
             super::signature::unknown_indices(unknowns.len(), &dw_pattern, &dwdot_pattern)
                 .unwrap_or_default();
-        let plan = super::sparse::plan_for(unknowns.len(), &dw_pattern, &dwdot_pattern);
+        let plan = if dummy_derivatives.is_some() {
+            None
+        } else {
+            super::sparse::plan_for(unknowns.len(), &dw_pattern, &dwdot_pattern)
+        };
         let names = |v: &[Symbol]| -> Vec<String> {
             v.iter().map(|s| cas.symbol_name(*s).to_owned()).collect()
         };
@@ -218,9 +256,13 @@ impl Compiled {
             dw_pattern,
             dwdot_pattern,
             plan,
+            dummy_derivatives,
             outputs: outputs_program,
             recovered: recovered_program,
             variables,
+            constraints,
+            constraint_jacobian,
+            geometric_constraint_text,
         })
     }
 
@@ -261,6 +303,34 @@ impl Compiled {
     pub fn eval_outputs(&self, t: f64, w: &[f64], k: &[f64]) -> Vec<f64> {
         let wdot = vec![0.0; w.len()];
         self.outputs.eval(&self.body_inputs(t, w, &wdot, k))
+    }
+
+    /// The number of geometric constraints.
+    pub fn geometric_constraint_count(&self) -> usize {
+        self.geometric_constraint_text.len()
+    }
+
+    /// The inputs of [`Compiled::constraints`]: the parameters, t, the model's variables.
+    fn model_inputs(&self, t: f64, variables: &[f64]) -> Vec<f64> {
+        let mut inputs = self.parameter_values.clone();
+        inputs.push(t);
+        inputs.extend(variables);
+        inputs
+    }
+
+    /// The outputs z(y), then the geometric constraints c_g(y), at the model's `variables`
+    /// (as [`Compiled::eval_variables`] returns them) at time `t`.
+    pub fn eval_constraints(&self, t: f64, variables: &[f64]) -> Vec<f64> {
+        self.constraints.eval(&self.model_inputs(t, variables))
+    }
+
+    /// ∂c_g/∂y (row-major, a column per coordinate) at the model's `variables` at `t`.
+    pub fn eval_constraint_jacobian(&self, t: f64, variables: &[f64]) -> Vec<f64> {
+        if self.constraint_jacobian.outputs.is_empty() {
+            return Vec::new();
+        }
+        self.constraint_jacobian
+            .eval(&self.model_inputs(t, variables))
     }
 
     /// The model's variables ([`Compiled::variables`] order) at a solution point; NaN for

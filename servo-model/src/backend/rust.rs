@@ -368,6 +368,7 @@ fn formulation_type(
     let differential = &c.differential;
     let indices = &c.unknown_indices;
     let nindices = indices.len();
+    let (dummy_consts, dummy_fn) = dummy_tokens(c.dummy_derivatives.as_ref());
     let orders = &c.reference_orders;
     let constant = c.constant_jacobian;
     let (ndw, ndwdot) = (c.dw_pattern.len(), c.dwdot_pattern.len());
@@ -420,6 +421,7 @@ fn formulation_type(
             pub const DIFFERENTIAL: [bool; #n] = [#(#differential),*];
             /// Per unknown, its index as a DAE variable (empty: structurally singular).
             pub const UNKNOWN_INDICES: [u8; #nindices] = [#(#indices),*];
+            #dummy_consts
             /// Per output, the highest reference derivative in the known signals.
             pub const REFERENCE_ORDERS: &'static [usize] = &[#(#orders),*];
             /// Structurally non-zero entries of ∂F/∂w.
@@ -469,6 +471,7 @@ fn formulation_type(
             fn unknown_name(&self, i: usize) -> &str { Self::UNKNOWNS[i] }
             fn reference_orders(&self) -> &[usize] { Self::REFERENCE_ORDERS }
             fn unknown_indices(&self) -> &[u8] { &Self::UNKNOWN_INDICES }
+            #dummy_fn
             fn jacobian_is_constant(&self) -> bool { #constant }
             fn sparsity(&self) -> ::servo_runtime::Sparsity<'_> {
                 ::servo_runtime::Sparsity { dw: &Self::SPARSITY_DW, dwdot: &Self::SPARSITY_DWDOT }
@@ -489,6 +492,39 @@ fn formulation_type(
         }
     };
     (item, constructor(c, &ty, &ctor))
+}
+
+/// The constants and the `Dae::dummy_derivatives` method of a form with dummy derivatives
+/// (nothing for the others: the trait's default says `None`).
+fn dummy_tokens(d: Option<&servo_runtime::OwnedDummyDerivatives>) -> (TokenStream, TokenStream) {
+    let Some(d) = d else {
+        return (TokenStream::new(), TokenStream::new());
+    };
+    let (candidates, hidden, slots, initial) = (&d.candidates, &d.hidden, &d.slots, &d.initial);
+    let ni = initial.len();
+    let (nc, nh) = (candidates.len(), hidden.len());
+    (
+        quote! {
+            /// The unknowns whose derivatives the integrator may read from a dummy slot.
+            pub const DUMMY_CANDIDATES: [u16; #nc] = [#(#candidates),*];
+            /// The rows that are hidden constraints.
+            pub const HIDDEN_ROWS: [u16; #nh] = [#(#hidden),*];
+            /// The dummy slots, one per hidden constraint.
+            pub const DUMMY_SLOTS: [u16; #nh] = [#(#slots),*];
+            /// The first pick of dummy derivatives, one candidate per slot.
+            pub const DUMMY_INITIAL: [u16; #ni] = [#(#initial),*];
+        },
+        quote! {
+            fn dummy_derivatives(&self) -> ::core::option::Option<::servo_runtime::DummyDerivatives<'_>> {
+                ::core::option::Option::Some(::servo_runtime::DummyDerivatives {
+                    candidates: &Self::DUMMY_CANDIDATES,
+                    hidden: &Self::HIDDEN_ROWS,
+                    slots: &Self::DUMMY_SLOTS,
+                    initial: &Self::DUMMY_INITIAL,
+                })
+            }
+        },
+    )
 }
 
 /// How each program input is read, and the local it is bound to: parameters from

@@ -11,8 +11,10 @@
 //! the positions reappears as ε/Δt^(index − 1) in an index-k unknown (Hairer & Wanner VII.3,
 //! VII.8).
 
-/// A forbidden entry of the assignment problem.
-const FORBIDDEN: i64 = i64::MAX / 4;
+/// The cost of a forbidden entry of the assignment problem: above any transversal of
+/// allowed entries (n ≤ 2¹⁶ unknowns, costs 0 or 1), and small enough that the potentials,
+/// sums of at most n such costs, stay far from overflow.
+const FORBIDDEN: i64 = 1 << 40;
 
 /// The index of each of the `n` unknowns, from the (row, column) patterns of ∂F/∂w and ∂F/∂ẇ;
 /// `None` when F is structurally singular (no transversal), and then no unknown can be
@@ -192,5 +194,8 @@ mod tests {
     fn structurally_singular() {
         // Two rows that both read only x.
         assert_eq!(unknown_indices(2, &[(0, 0), (1, 0)], &[]), None);
+        // An unknown no row reads (a dummy slot of the extended form), in a larger system.
+        let dw = [(0, 0), (1, 1), (2, 0), (2, 1), (3, 2)];
+        assert_eq!(unknown_indices(4, &dw, &[(0, 0)]), None);
     }
 }

@@ -27,6 +27,7 @@ pub fn build(compiled: &Compiled) -> TapeDae {
     );
     dae.plan = compiled.plan.clone();
     dae.unknown_indices = compiled.unknown_indices.clone();
+    dae.dummy_derivatives = compiled.dummy_derivatives.clone();
     dae
 }
 

@@ -9,7 +9,7 @@
 use std::collections::{HashMap, HashSet};
 
 use servo_cas::{Cas, ExprId, Matrix, Symbol};
-use servo_runtime::FormulationKind;
+use servo_runtime::{FormulationKind, OwnedDummyDerivatives};
 
 use crate::analysis::AnalysisError;
 use crate::model::Model;
@@ -63,6 +63,19 @@ pub struct Formulation {
     /// The model's variables in the order of DESIGN.md's CSV: coordinates, velocities,
     /// first-order states, inputs, multipliers.
     pub variables: Vec<Symbol>,
+    /// The dummy derivatives the integrator picks at run time (the extended form: its
+    /// candidates, hidden-constraint rows and slot unknowns), `None` for the other forms.
+    pub dummy_derivatives: Option<OwnedDummyDerivatives>,
+    /// The model's outputs z(y) in the model's own variables ([`Formulation::variables`],
+    /// the parameters and t), whatever this form eliminated: with z_d they are the
+    /// servo-constraints z(y) − z_d(t) a solution is checked against.
+    pub output_functions: Vec<ExprId>,
+    /// The geometric constraints c_g(y) (Eq. 2.8) in the model's own variables.
+    pub geometric_constraints: Vec<ExprId>,
+    /// ∂c_g/∂y in the model's own variables, row-major: one row per geometric constraint,
+    /// one column per coordinate (the scale of a constraint residual: how much c_g moves
+    /// when the coordinates do).
+    pub geometric_gradient: Vec<ExprId>,
 }
 
 impl Formulation {
@@ -219,6 +232,8 @@ pub(super) struct Draft {
     pub(super) residual: Vec<ExprId>,
     pub(super) replaced: Vec<Symbol>,
     pub(super) recovered: Vec<(Symbol, ExprId)>,
+    /// The dummy derivatives picked at run time (the extended form).
+    pub(super) dummy_derivatives: Option<OwnedDummyDerivatives>,
 }
 
 /// `dot(name)`: the derivative symbol of an unknown.
@@ -303,6 +318,7 @@ pub(super) fn assemble(
         residual,
         replaced,
         recovered,
+        dummy_derivatives,
     } = draft;
     if residual.len() != unknowns.len() {
         return Err(FormulationError::NotApplicable(format!(
@@ -351,6 +367,15 @@ pub(super) fn assemble(
     variables.extend(model.states());
     variables.extend(model.inputs());
     variables.extend(model.multipliers());
+    let output_functions = model.outputs().iter().map(|o| o.expr).collect();
+    let geometric_constraints = model.constraints().to_vec();
+    let mut geometric_gradient = Vec::new();
+    for c in model.constraints() {
+        for y in model.coordinates() {
+            let d = cas.diff(*c, *y);
+            geometric_gradient.push(cas.simplify(d));
+        }
+    }
     cas.check_budget()?;
     Ok(Formulation {
         kind,
@@ -373,5 +398,9 @@ pub(super) fn assemble(
         recovered,
         outputs,
         variables,
+        dummy_derivatives,
+        output_functions,
+        geometric_constraints,
+        geometric_gradient,
     })
 }

@@ -21,5 +21,6 @@ pub(super) fn forward(model: &Model, cas: &mut Cas) -> Result<Draft, Formulation
         residual,
         replaced: Vec::new(),
         recovered: Vec::new(),
+        dummy_derivatives: None,
     })
 }

@@ -32,5 +32,6 @@ pub(super) fn original(model: &Model, cas: &mut Cas) -> Result<Draft, Formulatio
         residual,
         replaced: Vec::new(),
         recovered: Vec::new(),
+        dummy_derivatives: None,
     })
 }

@@ -98,5 +98,6 @@ pub(super) fn projected(model: &Model, cas: &mut Cas) -> Result<Draft, Formulati
         residual,
         replaced: Vec::new(),
         recovered: Vec::new(),
+        dummy_derivatives: None,
     })
 }

@@ -110,6 +110,7 @@ pub(super) fn substituted(model: &Model, cas: &mut Cas) -> Result<Draft, Formula
         residual,
         replaced,
         recovered,
+        dummy_derivatives: None,
     })
 }
 
