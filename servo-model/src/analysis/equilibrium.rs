@@ -1,7 +1,7 @@
 //! The static equilibrium the analysis linearizes about: Newton's method on the symbolic
 //! equations evaluated numerically (a few unknowns, once per analysis).
 
-use std::collections::HashMap;
+use std::collections::{HashMap, VecDeque};
 
 use nalgebra::DMatrix;
 use servo_cas::{Cas, ExprId, Matrix, Symbol};
@@ -16,10 +16,21 @@ pub(crate) struct Equilibrium {
     pub(crate) values: Vec<f64>,
 }
 
+/// Where Newton starts, every unknown at the same value: the origin, then points off it
+/// (constraint gradients often vanish at the origin).
+const STARTS: [f64; 3] = [0.0, 0.5, -0.5];
+
+/// How many coordinates are reflected in the search for a stable branch.
+const MAX_REFLECTIONS: usize = 16;
+
 /// The equilibrium with the outputs at zero; where there is none (a crane's load cannot hang
-/// at the height of its trolley), with the outputs at −1, then at 1. Each from the origin,
-/// then from a point off it (constraint gradients often vanish at the origin). With `p`, a
+/// at the height of its trolley), with the outputs at −1, then at 1, each from the [`STARTS`]. With `p`, a
 /// point where P cannot be evaluated (a singular configuration) is passed over.
+///
+/// A nonlinear model can rest in several equilibria with the same outputs (a pendulum
+/// hanging or upright). The one taken is the one a system at rest sits in: the fewest
+/// directions in which the potential decreases (see [`unstable_directions`]), the first
+/// found among equals, so a model with a single equilibrium is unaffected.
 pub(crate) fn equilibrium(
     model: &Model,
     cas: &mut Cas,
@@ -27,8 +38,12 @@ pub(crate) fn equilibrium(
 ) -> Result<(Equilibrium, f64), String> {
     let mut first_error = None;
     for target in [0.0, -1.0, 1.0] {
-        for offset in [0.0, 0.5] {
-            match equilibrium_at(model, cas, target, offset) {
+        let mut best: Option<(usize, Equilibrium)> = None;
+        let size = unknowns(model).len();
+        let mut starts: VecDeque<Vec<f64>> = STARTS.iter().map(|v| vec![*v; size]).collect();
+        let mut reflected = false;
+        while let Some(x0) = starts.pop_front() {
+            match equilibrium_at(model, cas, target, x0) {
                 Ok(eq) => {
                     // A singular configuration (a rope of length 0) is no operating point.
                     let env: HashMap<Symbol, f64> = eq
@@ -42,46 +57,115 @@ pub(crate) fn equilibrium(
                             .iter()
                             .all(|e| cas.eval(*e, &env).is_ok_and(f64::is_finite))
                     });
-                    if regular {
-                        return Ok((eq, target));
+                    if !regular {
+                        first_error.get_or_insert_with(|| {
+                            "the equilibrium found is a singular configuration".to_owned()
+                        });
+                        continue;
                     }
-                    first_error.get_or_insert_with(|| {
-                        "the equilibrium found is a singular configuration".to_owned()
-                    });
+                    let unstable = unstable_directions(model, cas, &env);
+                    // An unstable rest point: look for the other branches of the geometry
+                    // from its reflections, one coordinate at a time (a pendulum's load
+                    // above its pivot, reflected below it).
+                    if unstable > 0 && !reflected {
+                        reflected = true;
+                        starts.clear();
+                        for i in 0..model.coordinates().len().min(MAX_REFLECTIONS) {
+                            let mut x = eq.values.clone();
+                            x[i] = -x[i];
+                            starts.push_back(x);
+                        }
+                    }
+                    if best.as_ref().is_none_or(|(u, _)| unstable < *u) {
+                        best = Some((unstable, eq));
+                    }
+                    if unstable == 0 {
+                        break;
+                    }
                 }
                 Err(e) => {
                     first_error.get_or_insert(e);
                 }
             }
         }
+        if let Some((_, eq)) = best {
+            return Ok((eq, target));
+        }
     }
     Err(first_error.unwrap_or_default())
 }
 
+/// At an equilibrium `env`, the number of directions in which the configuration can move
+/// with the constraints and the outputs held and the forces pushing it on: the negative
+/// eigenvalues of the stiffness K = −∂(q + C_gᵀλ + Bu)/∂y (λ, u and the states held),
+/// symmetrized and restricted to the null space of the constraint and output gradients.
+/// Zero for a hanging pendulum, one for an upright one; `usize::MAX` where it cannot be
+/// evaluated, so such a point is taken only when there is no other.
+fn unstable_directions(model: &Model, cas: &mut Cas, env: &HashMap<Symbol, f64>) -> usize {
+    let coordinates = model.coordinates().to_vec();
+    let n = coordinates.len();
+    if n == 0 {
+        // First-order dynamics only: no configuration to move (nalgebra refuses empty
+        // eigenproblems).
+        return 0;
+    }
+    let forces = forces_at_rest(model, cas);
+    let mut held: Vec<ExprId> = model.constraints().to_vec();
+    held.extend(model.outputs().iter().map(|o| o.expr));
+    let stiffness = jacobian(cas, &forces, &coordinates);
+    let gradients = jacobian(cas, &held, &coordinates);
+    let numeric = |cas: &Cas, m: &Matrix, rows: usize| -> Option<DMatrix<f64>> {
+        let mut out = DMatrix::zeros(rows, n);
+        for r in 0..rows {
+            for c in 0..n {
+                out[(r, c)] = cas.eval(m.get(r, c), env).ok().filter(|v| v.is_finite())?;
+            }
+        }
+        Some(out)
+    };
+    let (Some(k), Some(g)) = (
+        numeric(cas, &stiffness, n),
+        numeric(cas, &gradients, held.len()),
+    ) else {
+        return usize::MAX;
+    };
+    let k = -(&k + k.transpose()) / 2.0;
+    // An orthonormal basis of the null space of g: the eigenvectors of gᵀg (n × n, so
+    // complete whatever the number of rows) beyond its rank.
+    let gram = g.transpose() * &g;
+    let eigen = gram.symmetric_eigen();
+    let largest = eigen.eigenvalues.iter().copied().fold(0.0f64, f64::max);
+    let null: Vec<usize> = (0..n)
+        .filter(|&i| eigen.eigenvalues[i] <= 1e-12 * largest.max(1.0))
+        .collect();
+    let basis = DMatrix::from_fn(n, null.len(), |r, c| eigen.eigenvectors[(r, null[c])]);
+    if basis.ncols() == 0 {
+        return 0;
+    }
+    let restricted = basis.transpose() * k * &basis;
+    let scale = restricted.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    restricted
+        .symmetric_eigenvalues()
+        .iter()
+        .filter(|e| **e < -1e-9 * scale.max(1e-300))
+        .count()
+}
+
 /// Newton on `q(y, 0, w) + C_gᵀλ + B u = 0`, `c_g = 0`, `f(y, 0, w, u) = 0`, `z = target`,
-/// starting at `offset` in every unknown.
+/// starting at `x`.
 fn equilibrium_at(
     model: &Model,
     cas: &mut Cas,
     target: f64,
-    offset: f64,
+    mut x: Vec<f64>,
 ) -> Result<Equilibrium, String> {
-    let lambdas = model.multipliers();
-    let zero = cas.zero();
-    let still: HashMap<Symbol, ExprId> = model
-        .velocities()
-        .iter()
-        .map(|v| (*v, zero))
-        .chain([(model.time(), zero)])
-        .collect();
-    let mut eqs: Vec<ExprId> = applied_forces(model, cas, lambdas)
-        .into_iter()
-        .map(|e| cas.substitute(e, &still))
-        .collect();
+    let still = at_rest(model, cas);
+    let mut eqs = forces_at_rest(model, cas);
     eqs.extend(model.constraints());
     for f in model.dynamics() {
         eqs.push(cas.substitute(*f, &still));
     }
+    let zero = cas.zero();
     let target_e = servo_cas::number::from_f64(target).map_or(zero, |r| cas.number(r));
     for o in model.outputs() {
         eqs.push(cas.sub(o.expr, target_e));
@@ -89,7 +173,6 @@ fn equilibrium_at(
     let symbols = unknowns(model);
     let jac = jacobian(cas, &eqs, &symbols);
     let size = symbols.len();
-    let mut x = vec![offset; size];
     let eval = |cas: &Cas, e: ExprId, x: &[f64]| -> Result<f64, String> {
         let env: HashMap<Symbol, f64> = symbols.iter().copied().zip(x.iter().copied()).collect();
         cas.eval(e, &env).map_err(|e| e.to_string())
@@ -125,6 +208,26 @@ fn equilibrium_at(
         }
     }
     Err("Newton did not converge in 50 iterations".to_owned())
+}
+
+/// Every velocity and t at zero.
+fn at_rest(model: &Model, cas: &mut Cas) -> HashMap<Symbol, ExprId> {
+    let zero = cas.zero();
+    model
+        .velocities()
+        .iter()
+        .map(|v| (*v, zero))
+        .chain([(model.time(), zero)])
+        .collect()
+}
+
+/// q + C_gᵀλ + Bu with every velocity and t at zero: what must vanish at rest.
+fn forces_at_rest(model: &Model, cas: &mut Cas) -> Vec<ExprId> {
+    let still = at_rest(model, cas);
+    applied_forces(model, cas, model.multipliers())
+        .into_iter()
+        .map(|e| cas.substitute(e, &still))
+        .collect()
 }
 
 /// The unknowns of the static equilibrium, in order: coordinates, states, multipliers,
