@@ -4,6 +4,7 @@
 //! never touches the CAS.
 
 mod analyze;
+mod checks;
 mod codegen;
 mod forward;
 mod paper;
@@ -37,6 +38,22 @@ enum Command {
     Paper(paper::Args),
 }
 
+/// How a command that did not succeed ends: its message for stderr and its exit status.
+pub enum Failure {
+    /// An error the command reports itself (bad input, a failed step): exit status 1.
+    Error(String),
+    /// The command finished and wrote its results, but one of its own checks failed
+    /// (DESIGN.md: a constraint residual or the forward simulation's tracking error above
+    /// its tolerance): exit status 3.
+    Check(String),
+}
+
+impl From<String> for Failure {
+    fn from(message: String) -> Failure {
+        Failure::Error(message)
+    }
+}
+
 /// Write `text` to `path` through a temporary file in the same directory and a rename, so a
 /// failure never leaves a partial file behind.
 pub fn write_atomically(path: &std::path::Path, text: &str) -> Result<(), String> {
@@ -63,20 +80,20 @@ pub fn write_atomically(path: &std::path::Path, text: &str) -> Result<(), String
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Analyze(args) => analyze::run(&args),
-        Command::Codegen(args) => codegen::run(&args),
+        Command::Analyze(args) => analyze::run(&args).map_err(Failure::Error),
+        Command::Codegen(args) => codegen::run(&args).map_err(Failure::Error),
         Command::Solve(args) => solve::run(&args),
-        Command::Simulate(args) => simulate::run(&args),
-        Command::Paper(args) => paper::run(&args),
+        Command::Simulate(args) => simulate::run(&args).map_err(Failure::Error),
+        Command::Paper(args) => paper::run(&args).map_err(Failure::Error),
     };
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(message) => {
-            eprint!("{message}");
-            if !message.ends_with('\n') {
-                eprintln!();
-            }
-            ExitCode::FAILURE
-        }
+    let (message, status) = match result {
+        Ok(()) => return ExitCode::SUCCESS,
+        Err(Failure::Error(message)) => (message, ExitCode::FAILURE),
+        Err(Failure::Check(message)) => (message, ExitCode::from(3)),
+    };
+    eprint!("{message}");
+    if !message.ends_with('\n') {
+        eprintln!();
     }
+    status
 }

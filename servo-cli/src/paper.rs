@@ -15,7 +15,7 @@ use servo_model::{FormulationKind as Kind, Model};
 use servo_runtime::{Dae, Method, Schedule, Smoothstep, Trajectory};
 use servo_seed::experiments::{
     ACTUATORS, CHAIN, MASS_ON_CAR, MASS_ON_CAR_EXTENDED, MASS_ON_CAR_REDUNDANT, Solve,
-    StructureCase, TABLE_1, TABLE_4, chain, extended, mass_on_car,
+    StructureCase, TABLE_1, TABLE_4, chain, crane, extended, mass_on_car,
 };
 
 use crate::plot::{Panel, Style, write_loglog_styled, write_svg, write_xy_svg};
@@ -70,6 +70,7 @@ const SECTIONS: &[Section] = &[
         "Beyond the seed: the chain up to f = 10, extended form",
         long_chains,
     ),
+    ("Beyond the seed: the nonlinear crane", crane_orders),
 ];
 
 impl Paper {
@@ -949,6 +950,64 @@ fn higher_order(p: &mut Paper) -> Result<(), String> {
         let _ = writeln!(t, " {} |", fitted_order(&row));
     }
     t.push_str("\nBDF k keeps order k in the input after its start-up; s-stage Radau IIA drops to order s − 1 in the input (an algebraic variable of an index-3 DAE). On the index-5 original forms neither is reliable (see `servo-runtime/README.md`).\n");
+    p.report.push_str(&t);
+    Ok(())
+}
+
+/// The relative e_max of (F1, F2) of the crane's form `compiled` solved by `method` at `dt`
+/// along the order study's motion against the flat inverse; `None` if a step failed.
+fn crane_error(compiled: &servo_model::Compiled, method: Method, dt: f64) -> Option<f64> {
+    let dae = servo_model::backend::tape::build(compiled);
+    crane::FAST
+        .input_error(dae, &compiled.reference_orders, method, dt)
+        .ok()
+}
+
+fn crane_orders(p: &mut Paper) -> Result<(), String> {
+    let mut t = String::from(
+        "## Beyond the seed: the nonlinear crane\n\nThe planar overhead crane (`models/crane.servo`: trolley, winch, load on a rope, in redundant coordinates with the rope as a geometric constraint; `models/large/crane_minimal.servo`: the same crane in minimal coordinates, trolley, rope length and angle). Both are flat with respect to the load position, whose exact inverse is derived by hand in `servo_seed::references::crane`. The load moves from (0, −4) to (1, −3) m in 2 s (smoothsteps with s = 10, from rest with the rope vertical). Relative e_max of the inputs, max over F1 and F2 of max_t |F − F_exact| / max_t |F_exact|; the fitted order is the least-squares slope over Δt = 0.02 … 0.0025; \"order\" is the method's order in the input of that form (index 3: BDF k gives k, s-stage Radau IIA s − 1; index 1: Radau IIA 2s − 1).\n\n| form | method | order |",
+    );
+    let steps: Vec<f64> = crane::STEPS.iter().copied().chain([0.001]).collect();
+    for dt in &steps {
+        let _ = write!(t, " {dt} |");
+    }
+    t.push_str(" fitted order |\n|---|---|---:|");
+    t.push_str(&"---:|".repeat(steps.len() + 1));
+    t.push('\n');
+    for (file, kind) in crane::FORMS {
+        let label = format!("{} / {}", file.path, kind.as_str());
+        let compiled = model(file.source, &[]).and_then(|m| {
+            servo_model::compile(&m, kind).map_err(|e| match e {
+                servo_model::PipelineError::Formulation { error, .. } => error.to_string(),
+                e => e.to_string(),
+            })
+        });
+        let compiled = match compiled {
+            Ok(c) => c,
+            Err(e) => {
+                let _ = writeln!(t, "| {label} | – | – | not derived: {e} |");
+                continue;
+            }
+        };
+        for (name, method) in crane::METHODS {
+            let order = crane::order_in_the_inputs(method, kind == Kind::Extended);
+            let row: Vec<(f64, Option<f64>)> = steps
+                .iter()
+                .map(|dt| (*dt, crane_error(&compiled, method, *dt)))
+                .collect();
+            let _ = write!(t, "| {label} | {name} | {order} |");
+            for (_, e) in &row {
+                let _ = write!(t, " {} |", fmt_e(*e));
+            }
+            let fitted = if kind == Kind::Extended {
+                "exact".to_owned()
+            } else {
+                fitted_order(&row[..crane::STEPS.len()])
+            };
+            let _ = writeln!(t, " {fitted} |");
+        }
+    }
+    t.push_str("\nThe extended (index-1) form of a flat model fixes every unknown by its hidden constraints: it is algebraic, and exact at every step from the vertical rope on. On the reduced (index-3) forms every method keeps its order in the input down to Δt = 0.001. Rounding sets a floor there, two numerical derivatives of positions known to ε (about ε |x| (Σ_j |α_j|)² / Δt²), which this fast motion keeps below the errors; `servo-runtime/README.md` has Newton's test, the index weights, the floor and the dummy derivatives, and `cargo test --release -p models --test crane_orders -- --nocapture` runs this study with its assertions.\n\n");
     p.report.push_str(&t);
     Ok(())
 }

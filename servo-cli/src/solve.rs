@@ -8,8 +8,11 @@ use std::path::PathBuf;
 use servo_model::report;
 use servo_model::{Compiled, FormulationKind, Model};
 use servo_runtime::{
-    Dae, Method, NewtonOptions, Schedule, Smoothstep, Trajectory, reference_signals,
+    Dae, Method, NewtonOptions, Schedule, Smoothstep, SolveError, Trajectory, reference_signals,
 };
+
+use crate::Failure;
+use crate::checks::{ConstraintMonitor, TrackingCheck, time};
 
 /// Arguments of `servo solve`.
 #[derive(clap::Args)]
@@ -52,9 +55,13 @@ pub struct Args {
     /// Write an SVG plot of the reference, the coordinates and the inputs here.
     #[arg(long)]
     plot: Option<PathBuf>,
-    /// Skip the forward simulation of the computed input.
+    /// Skip the forward simulation of the computed input (the constraint check stays).
     #[arg(long = "no-verify")]
     no_verify: bool,
+    /// Tolerance of the checks (exit status 3 above it), relative to each reference's range
+    /// (constraint residuals: to their natural scale); see docs/cli.md.
+    #[arg(long = "verify-tol", default_value_t = 1e-2)]
+    verify_tol: f64,
     /// Add a `condition_number` column: κ₂ of the Newton matrix at each step (seed Fig. 15).
     #[arg(long)]
     condition: bool,
@@ -64,8 +71,9 @@ pub struct Args {
     allow_unstable_zero_dynamics: bool,
 }
 
-/// Run the command; `Err` carries the whole message for stderr.
-pub fn run(args: &Args) -> Result<(), String> {
+/// Run the command; `Err` carries the whole message for stderr and says which exit status
+/// it gets: 1 for an error, 3 for a finished solve whose checks failed (DESIGN.md).
+pub fn run(args: &Args) -> Result<(), Failure> {
     let model = crate::analyze::load(
         &args.file,
         args.model.as_deref(),
@@ -87,10 +95,23 @@ pub fn run(args: &Args) -> Result<(), String> {
         )
     })?;
     if !(args.dt > 0.0 && args.dt.is_finite()) {
-        return Err(format!(
-            "error: `--dt {}`: the step size must be positive",
-            args.dt
-        ));
+        return Err(format!("error: `--dt {}`: the step size must be positive", args.dt).into());
+    }
+    // NaN compares false: a NaN tolerance would accept every Newton iterate.
+    for (option, value, what) in [
+        ("--newton-tol", args.newton_tol, "the Newton tolerance"),
+        (
+            "--verify-tol",
+            args.verify_tol,
+            "the tolerance of the checks",
+        ),
+    ] {
+        if !(value > 0.0 && value.is_finite()) {
+            return Err(format!(
+                "error: `{option} {value}`: {what} must be a positive finite number"
+            )
+            .into());
+        }
     }
     let trajectories = parse_trajectories(&model, &args.trajectories)?;
     let t0 = trajectories
@@ -104,9 +125,25 @@ pub fn run(args: &Args) -> Result<(), String> {
             .fold(f64::NEG_INFINITY, f64::max)
     });
     if t_end.is_nan() || t_end <= t0 {
+        return Err(format!("error: `--t-end {t_end}` is not after the start time {t0}").into());
+    }
+    if !t_end.is_finite() {
+        return Err(format!("error: `--t-end {t_end}`: the end time must be finite").into());
+    }
+    let (steps, on_grid) = grid_steps(t0, t_end, args.dt);
+    if steps == 0 {
         return Err(format!(
-            "error: `--t-end {t_end}` is not after the start time {t0}"
-        ));
+            "error: `--dt {}` is longer than the run from t = {t0} to {t_end}: not one step fits",
+            args.dt
+        )
+        .into());
+    }
+    if !on_grid {
+        eprintln!(
+            "warning: dt = {} does not divide the run from t = {t0} to {t_end}: it ends at t = {}, the last step before {t_end}",
+            args.dt,
+            time(t0 + steps as f64 * args.dt)
+        );
     }
     // One analysis at these parameters: the zero dynamics (refuse unstable ones before
     // integrating) and the relative degree.
@@ -147,14 +184,30 @@ pub fn run(args: &Args) -> Result<(), String> {
         max_iterations: args.newton_max_iter.max(1),
         tolerance: args.newton_tol,
     };
-    let schedule = Schedule::until(method, t0, t_end, args.dt).with_options(options);
-    let steps = schedule.steps;
+    // `Schedule::until` rounds the step count to the nearest integer, which can end the run
+    // past t_end; the run ends at t_end or at the last step before it.
+    let schedule = Schedule {
+        steps,
+        ..Schedule::until(method, t0, t_end, args.dt).with_options(options)
+    };
     let orders = &compiled.reference_orders;
     let n = dae.dimension();
     let mut k = vec![0.0; dae.known_len()];
     let mut newton_matrix = vec![0.0; n * n];
     let mut csv = table.header(args.condition);
-    let (mut worst, mut most_iterations) = (0.0f64, 0);
+    let mut rows = 0usize;
+    // The largest Newton residual max |F_i| and where; the most iterations of a step.
+    let (mut newton_worst, mut newton_at, mut most_iterations) = (0.0f64, t0, 0);
+    let mut monitor = ConstraintMonitor::new(&compiled);
+    let mut z_d = vec![0.0; trajectories.len()];
+    // The extended form picks its dummy derivatives anew where the pick degrades (the
+    // runtime's dummy pivoting); each switch is said on stderr, the CSV is unchanged.
+    let mut pick: Vec<usize> = compiled
+        .dummy_derivatives
+        .as_ref()
+        .map(|d| d.initial.iter().map(|&u| usize::from(u)).collect())
+        .unwrap_or_default();
+    let mut switches_said = 0usize;
     let solved = servo_runtime::integrate(
         dae,
         &schedule,
@@ -166,8 +219,27 @@ pub fn run(args: &Args) -> Result<(), String> {
             let (iterations, residual, kappa) = match stats {
                 None => (0, 0.0, args.condition.then_some(f64::NAN)),
                 Some(stats) => {
-                    worst = worst.max(stats.residual_norm);
+                    if stats.residual_norm > newton_worst || stats.residual_norm.is_nan() {
+                        (newton_worst, newton_at) = (stats.residual_norm, t);
+                    }
                     most_iterations = most_iterations.max(stats.iterations);
+                    let now = integrator.dummy_pick();
+                    if stats.dummy_switch && !pick.is_empty() && now != pick.as_slice() {
+                        switches_said += 1;
+                        if switches_said <= MAX_SWITCH_NOTES {
+                            eprintln!(
+                                "note: t = {}: dummy derivatives switched: {}",
+                                time(t),
+                                switched(&compiled.unknowns, &pick, now)
+                            );
+                        } else if switches_said == MAX_SWITCH_NOTES + 1 {
+                            eprintln!(
+                                "note: further switches of the dummy derivatives are counted in the summary"
+                            );
+                        }
+                    }
+                    pick.clear();
+                    pick.extend_from_slice(now);
                     let kappa = args.condition.then(|| {
                         if integrator.newton_matrix(&mut newton_matrix) {
                             condition_number(&newton_matrix, n)
@@ -178,30 +250,24 @@ pub fn run(args: &Args) -> Result<(), String> {
                     (stats.iterations, stats.residual_norm, kappa)
                 }
             };
-            table.row(
-                &mut csv,
-                t,
-                integrator.state(),
-                &k,
-                iterations,
-                residual,
-                kappa,
-            );
+            let variables = compiled.eval_variables(t, integrator.state(), &k);
+            for (zi, tr) in z_d.iter_mut().zip(&trajectories) {
+                let mut value = [0.0];
+                tr.derivatives(t, &mut value);
+                *zi = value[0];
+            }
+            monitor.record(t, &variables, &z_d);
+            table.row(&mut csv, t, &variables, iterations, residual, kappa);
+            rows += 1;
         },
     );
     if let Err(e) = solved {
         finish(args, &csv)?;
-        return Err(match e.step() {
-            Some(0) => format!(
-                "error: consistent initial values (static equilibrium at z_d(t0)) failed: {e}"
-            ),
-            Some(i) => format!(
-                "error: the solve failed at step {i} of {steps}: {e}; the {i} rows before it were written"
-            ),
-            None => format!("error: {e}"),
-        });
+        return Err(failed_step(&e, &schedule, rows).into());
     }
     finish(args, &csv)?;
+    let constraints = monitor.report(args.verify_tol);
+    let mut failures: Vec<String> = constraints.failure.iter().cloned().collect();
     if args.plot.is_some() || !args.no_verify {
         // Plot and verify what was written, read back as `servo simulate` reads it: the check
         // then covers the printed precision too, not only the solver's values.
@@ -210,17 +276,121 @@ pub fn run(args: &Args) -> Result<(), String> {
             plot_solution(path, &model, &table, &trajectories)?;
         }
         if !args.no_verify {
-            verify(&model, &table, &trajectories)?;
+            let check = TrackingCheck::new(constraints.reference_scales.clone(), args.verify_tol);
+            failures.extend(verify(&model, &table, &trajectories, check)?);
         }
     }
+    let largest_constraint = match &constraints.largest {
+        Some((v, which, t)) => format!("{v:.3e} ({which}, at t = {})", time(*t)),
+        None => format!("{:.3e}", 0.0),
+    };
+    let largest_newton = if newton_worst == 0.0 {
+        format!("{newton_worst:.3e}")
+    } else {
+        format!("{newton_worst:.3e} (at t = {})", time(newton_at))
+    };
     eprintln!(
-        "{} / {}: {steps} steps of {} with dt = {}; largest constraint residual {worst:.3e}; at most {most_iterations} Newton iterations per step",
+        "{} / {}: {steps} steps of {} with dt = {}; largest constraint residual {largest_constraint}; largest Newton residual {largest_newton}; at most {most_iterations} Newton iterations per step{}",
         model.name(),
         kind.as_str(),
         args.method,
-        args.dt
+        args.dt,
+        match (&compiled.dummy_derivatives, switches_said) {
+            (None, _) => String::new(),
+            (Some(_), 1) => "; the dummy derivatives switched once".to_string(),
+            (Some(_), k) => format!("; the dummy derivatives switched {k} times"),
+        }
     );
-    Ok(())
+    if failures.is_empty() {
+        return Ok(());
+    }
+    let mut message: Vec<String> = failures
+        .iter()
+        .map(|f| format!("error: check failed: {f}"))
+        .collect();
+    message.push(format!(
+        "error: the solve finished, but {} (exit status 3); all {rows} rows{} were written",
+        if failures.len() == 1 {
+            "a check failed".to_string()
+        } else {
+            format!("{} checks failed", failures.len())
+        },
+        if args.plot.is_some() {
+            " and the plot"
+        } else {
+            ""
+        }
+    ));
+    Err(Failure::Check(message.join("\n")))
+}
+
+/// How many switches of the dummy derivatives get a note of their own on stderr.
+const MAX_SWITCH_NOTES: usize = 20;
+
+/// The slots whose dummy derivative changed from `before` to `now` (indices into
+/// `unknowns`): `der(a) → der(b), …`.
+fn switched(unknowns: &[String], before: &[usize], now: &[usize]) -> String {
+    let name = |u: usize| format!("der({})", unknowns.get(u).map_or("?", String::as_str));
+    let changes: Vec<String> = before
+        .iter()
+        .zip(now)
+        .filter(|(b, n)| b != n)
+        .map(|(b, n)| format!("{} → {}", name(*b), name(*n)))
+        .collect();
+    changes.join(", ")
+}
+
+/// The number of steps of `dt` from `t0` that end at `t_end` or at the last step before it,
+/// and whether they end at `t_end` (up to the rounding of the grid's times).
+fn grid_steps(t0: f64, t_end: f64, dt: f64) -> (usize, bool) {
+    let exact = (t_end - t0) / dt;
+    let nearest = exact.round();
+    // A quotient off an integer by rounding alone (0.3 / 0.1 = 2.9999999999999996).
+    let on_grid = (exact - nearest).abs() <= 1e-9 * nearest.max(1.0);
+    let steps = if on_grid { nearest } else { exact.floor() };
+    if steps.is_finite() && steps >= 1.0 {
+        (steps as usize, on_grid)
+    } else {
+        (0, on_grid)
+    }
+}
+
+/// The message of a failed solve: the step, its time and why, and what was written
+/// (`rows`: the rows before the failing step).
+fn failed_step(e: &SolveError, schedule: &Schedule, rows: usize) -> String {
+    // The runtime's text starts with `step N (t = T): `; the step and time are said here.
+    let text = e.to_string();
+    let reason = match text.split_once("): ") {
+        Some((head, rest)) if head.starts_with("step ") => rest,
+        _ => text.as_str(),
+    };
+    match e.step() {
+        Some(0) => format!(
+            "error: consistent initial values (static equilibrium at z_d(t0), t0 = {}) failed: {reason}; the CSV holds the header alone",
+            time(schedule.t0)
+        ),
+        Some(i) => format!(
+            "error: the solve failed at step {i} of {} (t = {}): {reason}; the {} before it ({}) {} written",
+            schedule.steps,
+            time(schedule.time(i)),
+            if rows == 1 {
+                "row".to_string()
+            } else {
+                format!("{rows} rows")
+            },
+            if rows == 1 {
+                format!("t = {}", time(schedule.t0))
+            } else {
+                format!(
+                    "t = {} to {}",
+                    time(schedule.t0),
+                    time(schedule.time(rows.saturating_sub(1)))
+                )
+            },
+            if rows == 1 { "was" } else { "were" },
+        ),
+        None => format!("error: {reason}"),
+    }
 }
 
 /// Refuse a non-minimum-phase model (zeros with Re z > 0 beyond the analysis' tolerance):
@@ -371,19 +541,18 @@ impl<'a> Table<'a> {
         s
     }
 
-    #[allow(clippy::too_many_arguments)]
+    /// One row: `variables` from [`Compiled::eval_variables`].
     fn row(
         &self,
         out: &mut String,
         t: f64,
-        w: &[f64],
-        k: &[f64],
+        variables: &[f64],
         iterations: usize,
         residual: f64,
         kappa: Option<f64>,
     ) {
         let _ = write!(out, "{}", number(t));
-        for v in self.compiled.eval_variables(t, w, k) {
+        for &v in variables {
             let _ = write!(out, ",{}", number(v));
         }
         let _ = write!(out, ",{iterations},{residual:e}");
@@ -405,28 +574,51 @@ fn number(v: f64) -> String {
 }
 
 /// Feed the computed input into the forward model and report how closely the outputs
-/// follow z_d (seed Sect. 3.3: a DAE solver may return a wrong solution without notice).
+/// follow z_d (seed Sect. 3.3: a DAE solver may return a wrong solution without notice);
+/// the failed check's message, if the tracking error is above its tolerance somewhere or
+/// the simulation stopped.
 fn verify(
     model: &Model,
     table: &crate::simulate::Csv,
     trajectories: &[Smoothstep],
-) -> Result<(), String> {
+    mut check: TrackingCheck,
+) -> Result<Option<String>, String> {
     let (sim, error) = crate::forward::simulate_table(model, table, "the solution", 4)?;
-    let mut worst: f64 = 0.0;
     let mut zd = [0.0];
+    let outputs = model.output_names();
+    let mut references = vec![Vec::new(); outputs.len()];
     for (tk, _, z) in &sim.rows {
-        for (zi, tr) in z.iter().zip(trajectories) {
+        for (i, (zi, tr)) in z.iter().zip(trajectories).enumerate() {
             tr.derivatives(*tk, &mut zd);
-            worst = worst.max((zi - zd[0]).abs());
+            references[i].push(zd[0]);
+            check.see(i, *tk, zi - zd[0]);
         }
     }
-    match error {
-        Some(e) => eprintln!("verification: {e} (tracking error up to there {worst:.3e})"),
-        None => eprintln!(
-            "verification: the forward simulation of the computed input tracks z_d within {worst:.3e} (max over the samples)"
-        ),
-    }
-    Ok(())
+    let (worst, at, t) = check.largest();
+    let tracks = format!(
+        "tracks z_d within {worst:.3e} (max over the samples: {} at t = {}; its tolerance {:.3e})",
+        outputs.get(at).map(String::as_str).unwrap_or("-"),
+        time(t),
+        check.tolerance_of(at)
+    );
+    Ok(match error {
+        Some(e) if sim.rows.len() < 2 => {
+            eprintln!("verification: {e}");
+            Some(format!(
+                "the forward simulation of the computed input could not start: {e}"
+            ))
+        }
+        Some(e) => {
+            eprintln!("verification: {e} (up to there the forward simulation {tracks})");
+            Some(format!(
+                "the forward simulation of the computed input stopped: {e}; up to there it {tracks}"
+            ))
+        }
+        None => {
+            eprintln!("verification: the forward simulation of the computed input {tracks}");
+            check.failure(&outputs, &references)
+        }
+    })
 }
 
 /// κ₂ = σ_max / σ_min of a row-major n×n matrix (seed Fig. 15); infinite when singular.

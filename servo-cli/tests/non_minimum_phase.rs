@@ -245,7 +245,9 @@ fn allow_unstable_zero_dynamics_integrates_anyway() {
 }
 
 /// Minimum-phase outputs still solve without a word about it; zeros on the imaginary axis
-/// solve with a warning.
+/// solve with a warning. (BDF2: implicit Euler's first-order input at dt = 0.01 misses z_d
+/// by more than 1e-2 of its range here, which the solve's forward check reports with exit
+/// status 3.)
 #[test]
 fn minimum_phase_outputs_still_solve() {
     for (file, params) in [
@@ -259,6 +261,8 @@ fn minimum_phase_outputs_still_solve() {
             "z=smoothstep(0,1,0,2,4)",
             "--dt",
             "0.01",
+            "--method",
+            "bdf2",
         ];
         args.extend(params);
         let (ok, out, err) = servo(&args);
@@ -281,6 +285,8 @@ fn minimum_phase_outputs_still_solve() {
         "c=0",
         "--param",
         "d=0",
+        "--method",
+        "bdf2",
     ]);
     assert!(ok, "{err}");
     assert_eq!(out.lines().count(), 202);

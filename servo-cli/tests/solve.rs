@@ -2,25 +2,7 @@
 
 mod support;
 
-use support::{scratch, servo};
-
-fn rows(csv: &str) -> (Vec<String>, Vec<Vec<f64>>) {
-    let mut lines = csv.lines();
-    let header = lines
-        .next()
-        .unwrap_or_default()
-        .split(',')
-        .map(str::to_owned)
-        .collect();
-    let data = lines
-        .map(|l| {
-            l.split(',')
-                .map(|x| x.parse::<f64>().unwrap_or(f64::NAN))
-                .collect()
-        })
-        .collect();
-    (header, data)
-}
+use support::{rows, scratch, servo};
 
 /// p_4(τ) derivatives for the analytic F of Eq. 4.7: F = (m1 + m2) z̈ + (m1 m2 / k) z⁽⁴⁾ with
 /// z = 0.5 + 2 p(t/10), p(τ) = 126τ⁵ − 420τ⁶ + 540τ⁷ − 315τ⁸ + 70τ⁹ (smoothstep s = 4, by hand).

@@ -21,6 +21,22 @@ pub fn servo(args: &[&str]) -> (bool, String, String) {
     )
 }
 
+/// Runs the built `servo` binary like [`servo`] and returns (exit status, stdout, stderr):
+/// for the statuses DESIGN.md gives a meaning (1 an error, 3 a failed check of a finished
+/// solve).
+pub fn servo_status(args: &[&str]) -> (Option<i32>, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_servo"))
+        .args(args)
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+        .output()
+        .expect("run servo");
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
 /// Runs `servo` with `args`, asserts that it succeeds, and parses its stdout as JSON.
 pub fn json(args: &[&str]) -> serde_json::Value {
     let (ok, stdout, stderr) = servo(args);
@@ -45,4 +61,24 @@ pub fn scratch(name: &str) -> PathBuf {
     let dir = scratch_path(name);
     std::fs::create_dir_all(&dir).unwrap();
     dir
+}
+
+/// A CSV as written by `servo solve`: the header, then every row's numbers (a field that is
+/// not a number is NaN).
+pub fn rows(csv: &str) -> (Vec<String>, Vec<Vec<f64>>) {
+    let mut lines = csv.lines();
+    let header = lines
+        .next()
+        .unwrap_or_default()
+        .split(',')
+        .map(str::to_owned)
+        .collect();
+    let data = lines
+        .map(|l| {
+            l.split(',')
+                .map(|x| x.parse::<f64>().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    (header, data)
 }
