@@ -1,10 +1,53 @@
-//! Forward simulation of a model under sampled inputs (linear interpolation, 3-stage Radau
-//! IIA with substeps): the verification of an inverse-model solution, and `servo simulate`.
+//! Forward simulation of a model under sampled inputs (3-stage Radau IIA with substeps): the
+//! verification of an inverse-model solution (inputs interpolated by cubics), and
+//! `servo simulate` (inputs linear between the samples, as documented there).
 
 use std::collections::HashMap;
 
 use servo_model::{FormulationKind, Model};
 use servo_runtime::{Buffers, Dae, Integrator, Method, NewtonOptions, Sampled};
+
+/// How the input samples are joined between the sample times.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Interpolation {
+    /// Linear between neighbouring samples (a first-order hold), O(Δt²).
+    Linear,
+    /// The cubic through the four samples around the interval (the two ends of the interval
+    /// and one more on each side, shifted inwards at the ends of the table), O(Δt⁴): the
+    /// verification of a solve measures the solver's error, not the hold's.
+    Cubic,
+}
+
+/// `values` (m per sample, at `times`) at `t` into `out` by the cubic of
+/// [`Interpolation::Cubic`]; constant beyond the first and last samples.
+fn cubic_at(times: &[f64], values: &[f64], m: usize, t: f64, out: &mut [f64]) {
+    let n = times.len();
+    let row = |i: usize| &values[i * m..(i + 1) * m];
+    if t <= times[0] || n == 1 {
+        out.copy_from_slice(row(0));
+        return;
+    }
+    if t >= times[n - 1] {
+        out.copy_from_slice(row(n - 1));
+        return;
+    }
+    // The interval [t_i, t_{i+1}] holding t.
+    let i = times.partition_point(|&x| x <= t) - 1;
+    let nodes = n.min(4);
+    let first = i.saturating_sub(1).min(n - nodes);
+    out.fill(0.0);
+    for a in first..first + nodes {
+        let mut weight = 1.0;
+        for b in first..first + nodes {
+            if b != a {
+                weight *= (t - times[b]) / (times[a] - times[b]);
+            }
+        }
+        for (o, v) in out.iter_mut().zip(row(a)) {
+            *o += weight * v;
+        }
+    }
+}
 
 /// The simulated trajectory at the sample times.
 pub struct Simulation {
@@ -19,13 +62,15 @@ pub struct Simulation {
 /// Simulate `model` from `initial` (values of the forward
 /// unknowns, by name; missing ones start at 0) under `inputs` sampled at `times`
 /// (`inputs[i]` holds every input at `times[i]`), with `substeps` Radau IIA steps per sample
-/// interval. Stops at the first failed step, returning what was computed and the error.
+/// interval, the samples joined by `interpolation`. Stops at the first failed step, returning
+/// what was computed and the error.
 pub fn simulate(
     model: &Model,
     times: &[f64],
     inputs: &[Vec<f64>],
     initial: &HashMap<String, f64>,
     substeps: usize,
+    interpolation: Interpolation,
 ) -> (Simulation, Option<String>) {
     let compiled = match servo_model::compile(model, FormulationKind::Forward) {
         Ok(c) => c,
@@ -81,7 +126,11 @@ pub fn simulate(
     for i in 1..times.len() {
         let h = (times[i] - times[i - 1]) / substeps as f64;
         for _ in 0..substeps {
-            if let Err(e) = it.step_with(h, |t, out| signal.at(t, out)) {
+            let stepped = match interpolation {
+                Interpolation::Linear => it.step_with(h, |t, out| signal.at(t, out)),
+                Interpolation::Cubic => it.step_with(h, |t, out| cubic_at(times, &flat, m, t, out)),
+            };
+            if let Err(e) = stepped {
                 return (sim, Some(format!("forward simulation, sample {i}: {e}")));
             }
         }
@@ -99,6 +148,7 @@ pub fn simulate_table(
     csv: &crate::simulate::Csv,
     shown: &str,
     substeps: usize,
+    interpolation: Interpolation,
 ) -> Result<(Simulation, Option<String>), String> {
     let tcol = csv
         .column("t")
@@ -150,7 +200,14 @@ pub fn simulate_table(
         .cloned()
         .zip(csv.rows[0].iter().copied())
         .collect();
-    Ok(simulate(model, &times, &inputs, &initial, substeps))
+    Ok(simulate(
+        model,
+        &times,
+        &inputs,
+        &initial,
+        substeps,
+        interpolation,
+    ))
 }
 
 fn empty() -> Simulation {
@@ -158,5 +215,33 @@ fn empty() -> Simulation {
         unknown_names: Vec::new(),
         output_names: Vec::new(),
         rows: Vec::new(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::cubic_at;
+
+    /// A cubic is reproduced exactly on a non-uniform grid, inside and in the end intervals;
+    /// outside the samples the end values hold.
+    #[test]
+    fn the_cubic_reproduces_cubics() {
+        let p = |t: f64| 1.0 - 2.0 * t + 0.5 * t * t * t;
+        let times = [0.0, 0.3, 0.5, 1.1, 1.2, 2.0];
+        let values: Vec<f64> = times.iter().flat_map(|&t| [p(t), -p(t)]).collect();
+        for t in [0.01, 0.2, 0.45, 0.8, 1.15, 1.9, 1.99] {
+            let mut out = [0.0; 2];
+            cubic_at(&times, &values, 2, t, &mut out);
+            assert!(
+                (out[0] - p(t)).abs() < 1e-13 && (out[1] + p(t)).abs() < 1e-13,
+                "{t}"
+            );
+        }
+        let mut out = [0.0; 2];
+        cubic_at(&times, &values, 2, 3.0, &mut out);
+        assert_eq!(out, [p(2.0), -p(2.0)]);
+        // Two samples: the line through them.
+        cubic_at(&[0.0, 1.0], &[1.0, 3.0], 1, 0.25, &mut out[..1]);
+        assert!((out[0] - 1.5).abs() < 1e-15);
     }
 }

@@ -598,7 +598,14 @@ fn extended_solution(p: &mut Paper) -> Result<(), String> {
         .cloned()
         .zip(fine.rows[0].1.iter().copied())
         .collect();
-    let (sim, error) = crate::forward::simulate(&m, &times, &inputs, &initial, 4);
+    let (sim, error) = crate::forward::simulate(
+        &m,
+        &times,
+        &inputs,
+        &initial,
+        4,
+        crate::forward::Interpolation::Linear,
+    );
     let mut zd = [0.0];
     let reference: Vec<(f64, f64)> = times
         .iter()

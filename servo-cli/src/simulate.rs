@@ -99,7 +99,13 @@ pub fn run(args: &Args) -> Result<(), String> {
     let text = std::fs::read_to_string(&args.inputs)
         .map_err(|e| format!("error: cannot read {shown}: {e}"))?;
     let csv = Csv::parse(&text, &shown)?;
-    let (sim, error) = crate::forward::simulate_table(&model, &csv, &shown, args.substeps.max(1))?;
+    let (sim, error) = crate::forward::simulate_table(
+        &model,
+        &csv,
+        &shown,
+        args.substeps.max(1),
+        crate::forward::Interpolation::Linear,
+    )?;
     let mut out = String::new();
     let mut header = vec!["t".to_owned()];
     header.extend(sim.unknown_names.iter().cloned());

@@ -583,7 +583,13 @@ fn verify(
     trajectories: &[Smoothstep],
     mut check: TrackingCheck,
 ) -> Result<Option<String>, String> {
-    let (sim, error) = crate::forward::simulate_table(model, table, "the solution", 4)?;
+    let (sim, error) = crate::forward::simulate_table(
+        model,
+        table,
+        "the solution",
+        4,
+        crate::forward::Interpolation::Cubic,
+    )?;
     let mut zd = [0.0];
     let outputs = model.output_names();
     let mut references = vec![Vec::new(); outputs.len()];

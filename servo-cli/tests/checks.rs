@@ -332,10 +332,11 @@ fn a_constraint_far_off_fails_with_exit_3_at_its_worst_row() {
     assert_eq!(code, Some(3), "{err}");
 }
 
-/// The forward check: the oscillator 2ẍ + 8x = F, its substituted form at Δt = 0.25. The
+/// The forward check: the oscillator 2ẍ + 8x = F, its substituted form at Δt = 0.5. The
 /// computed input is exact at the samples (F = 2 z̈_d + 8 z_d), but the forward simulation
-/// holds it linearly between them, and so misses z_d; how far is computed here by RK4. Past
-/// the tolerance (1e-2 of the range 1) the solve exits 3, the CSV complete.
+/// joins them by cubics through four samples (docs/cli.md), and so misses z_d at so coarse a
+/// step; how far is computed here by RK4 on that interpolant. Past the tolerance (1e-2 of the
+/// range 1) the solve exits 3, the CSV complete.
 #[test]
 fn a_forward_check_that_misses_z_d_exits_3() {
     let run = |extra: &[&str]| {
@@ -345,7 +346,7 @@ fn a_forward_check_that_misses_z_d_exits_3() {
             "--traj",
             "z=smoothstep(0,1,0,2,2)",
             "--dt",
-            "0.25",
+            "0.5",
             "--formulation",
             "substituted",
         ];
@@ -354,7 +355,7 @@ fn a_forward_check_that_misses_z_d_exits_3() {
     };
     let (code, out, err) = run(&[]);
     let (header, data) = rows(&out);
-    assert_eq!(data.len(), 9, "every row: {err}");
+    assert_eq!(data.len(), 5, "every row: {err}");
     let (t, f) = (col(&header, "t"), col(&header, "F"));
     // The samples are exact: z_d = 10τ³ − 15τ⁴ + 6τ⁵, τ = t/2, z̈_d = (60τ − 180τ² + 120τ³)/4.
     for r in &data {
@@ -364,16 +365,25 @@ fn a_forward_check_that_misses_z_d_exits_3() {
         let zdd = (60.0 * tau - 180.0 * tau * tau + 120.0 * tau.powi(3)) / 4.0;
         assert!((r[f] - (2.0 * zdd + 8.0 * z)).abs() < 1e-12, "{r:?}");
     }
-    // RK4 on x' = v, v' = (F(t) − 8x)/2 with F linear between the samples, from rest.
+    // RK4 on x' = v, v' = (F(t) − 8x)/2 from rest, F on [t_i, t_i+1] the Lagrange cubic
+    // through samples i − 1 … i + 2 (0 … 3 in the first interval, 1 … 4 in the last).
     let input = |time: f64| -> f64 {
-        let i = ((time / 0.25).floor() as usize).min(data.len() - 2);
-        let (a, b) = (&data[i], &data[i + 1]);
-        a[f] + (b[f] - a[f]) * (time - a[t]) / (b[t] - a[t])
+        let i = ((time / 0.5).floor() as usize).min(data.len() - 2);
+        let first = i.saturating_sub(1).min(data.len() - 4);
+        (first..first + 4)
+            .map(|a| {
+                let weight: f64 = (first..first + 4)
+                    .filter(|&b| b != a)
+                    .map(|b| (time - data[b][t]) / (data[a][t] - data[b][t]))
+                    .product();
+                weight * data[a][f]
+            })
+            .sum()
     };
     let rhs = |time: f64, s: [f64; 2]| [s[1], (input(time) - 8.0 * s[0]) / 2.0];
-    let (mut s, h, per_sample) = ([0.0f64, 0.0], 0.25 / 2000.0, 2000);
+    let (mut s, h, per_sample) = ([0.0f64, 0.0], 0.5 / 2000.0, 2000);
     let mut miss = (0.0f64, 0.0f64);
-    for i in 0..8 * per_sample {
+    for i in 0..4 * per_sample {
         let t0 = i as f64 * h;
         let k1 = rhs(t0, s);
         let k2 = rhs(
@@ -399,7 +409,7 @@ fn a_forward_check_that_misses_z_d_exits_3() {
     let (e, at) = miss;
     assert!(
         e > 1e-2,
-        "the hold is expected to miss z_d by more than 1e-2: {e}"
+        "the interpolant is expected to miss z_d by more than 1e-2: {e}"
     );
     assert_eq!(code, Some(3), "{err}");
     let failed = line(&err, "error: check failed: ");
@@ -422,7 +432,7 @@ fn a_forward_check_that_misses_z_d_exits_3() {
         failed.contains("above its tolerance 1.000e-2 (--verify-tol 1e-2 × 1.000e0, the range of z_d over the run)"),
         "{failed}"
     );
-    assert!(err.ends_with("all 9 rows were written\n"), "{err}");
+    assert!(err.ends_with("all 5 rows were written\n"), "{err}");
     // The tolerance decides: just above the miss the solve passes, just below it fails;
     // without the forward check only the constraints (exact here) are checked.
     let (code, _, err) = run(&["--verify-tol", &format!("{:e}", e * 1.01)]);
