@@ -1,5 +1,7 @@
 //! Time per implicit-Euler step of the generated inverse models, of the same formulations
-//! through the run-time tape, and of a hand-written mass-on-car (issue 7).
+//! through the run-time tape, of a hand-written mass-on-car on the runtime, and of a solver
+//! written entirely by hand (`/hand_solver`: model and loop, no servo-runtime), the
+//! reference the runtime's step is measured against.
 //!
 //! `cargo run --release -p models --example step_timing [-- [--reps N] [FILTER ...]]`
 //!
@@ -37,6 +39,14 @@
 //! builds). Each through the generated type and through the tape; the mass-on-car's original
 //! form also by hand (`/hand`, cos α computed once; `/hand_cos`, cos α on every call like the
 //! generated code), on the same `Integrator`.
+//!
+//! `mass_on_car/original/hand_solver` is implicit Euler on the same equations with fixed-size
+//! arrays, z_d by Horner, the constant Newton matrix factored once and the runtime's default
+//! convergence decision (see [`HandSolver`]); `generated/hand_solver ratio=` compares it with
+//! the generated model on the runtime. Its final state differs from the runtime's by about
+//! 3e-6 in F (printed on stderr): the two compute the same implicit-Euler solution with
+//! different rounding (LU order and scaling, the reference polynomial), which the index-5
+//! form amplifies by about 1/Δt⁴.
 
 use std::collections::HashMap;
 use std::f64::consts::FRAC_PI_4;
@@ -253,6 +263,190 @@ fn check_hand() -> Result<(f64, f64), String> {
         .zip(&b.w_end)
         .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
     Ok((worst, states))
+}
+
+// ---------------------------------------------------------------------------------------
+// The hand-written solver: model and loop by hand, no servo-runtime.
+// ---------------------------------------------------------------------------------------
+
+/// Implicit Euler on the mass-on-car's original form (the same equations as
+/// [`HandMassOnCar`], seed Table 2), written as an embedded engineer would: fixed-size arrays,
+/// z_d by Horner, the constant Newton matrix factored once, and the runtime's default
+/// convergence decision (`servo-runtime/src/newton.rs`): after each update, accept when the
+/// rate estimate θ/(1−θ)‖Δ‖ (the first update: ‖Δ‖) is within 1e-10 in the weighted norm
+/// max_j Δt^(k_j−1)|Δ_j|/(1+|w_j|) (indices k = 1, 1, 2, 2, 3, as the compiler derives), or
+/// when the residual is at the rounding level, |F_r| ≤ 16ε(1 + Σ_c |J_rc|(1 + |w_c|)).
+struct HandSolver {
+    name: String,
+    w_end: [f64; 5],
+}
+
+/// z_d = 0.5 + 2 p₄(t/10), p₄(τ) = τ⁵(126 − 420τ + 540τ² − 315τ³ + 70τ⁴), τ clamped.
+#[inline]
+fn hand_reference(t: f64) -> f64 {
+    let tau = (t * 0.1).clamp(0.0, 1.0);
+    let t2 = tau * tau;
+    let p = t2 * t2 * tau * (126.0 + tau * (-420.0 + tau * (540.0 + tau * (-315.0 + 70.0 * tau))));
+    0.5 + 2.0 * p
+}
+
+/// The residual of the implicit-Euler step from `wn` to `w` (ẇ = (w − wn)/h) at z_d = `zd`.
+#[inline]
+fn hand_residual(w: &[f64; 5], wn: &[f64; 5], inv_h: f64, zd: f64, g: &mut [f64; 5]) {
+    // m1 = m2 = 1, k = 5, d = 0, cos α = 1.
+    let (a, b) = ((w[2] - wn[2]) * inv_h, (w[3] - wn[3]) * inv_h);
+    g[0] = (w[0] - wn[0]) * inv_h - w[2];
+    g[1] = (w[1] - wn[1]) * inv_h - w[3];
+    g[2] = 2.0 * a + b - w[4];
+    g[3] = a + b + 5.0 * w[1];
+    g[4] = w[0] + w[1] - zd;
+}
+
+/// LU with partial pivoting of a 5 × 5 matrix, in place; the row permutation in `perm`.
+fn hand_factor(a: &mut [[f64; 5]; 5], perm: &mut [usize; 5]) {
+    for (i, p) in perm.iter_mut().enumerate() {
+        *p = i;
+    }
+    for c in 0..5 {
+        let pivot = (c..5)
+            .max_by(|&x, &y| a[x][c].abs().total_cmp(&a[y][c].abs()))
+            .unwrap_or(c);
+        a.swap(c, pivot);
+        perm.swap(c, pivot);
+        let pivot_row = a[c];
+        for row in a.iter_mut().skip(c + 1) {
+            let l = row[c] / pivot_row[c];
+            row[c] = l;
+            for (x, p) in row.iter_mut().zip(&pivot_row).skip(c + 1) {
+                *x -= l * p;
+            }
+        }
+    }
+}
+
+/// x = A⁻¹ b from [`hand_factor`]'s factors.
+#[inline]
+fn hand_solve(lu: &[[f64; 5]; 5], perm: &[usize; 5], b: &[f64; 5], x: &mut [f64; 5]) {
+    for r in 0..5 {
+        let mut v = b[perm[r]];
+        for c in 0..r {
+            v -= lu[r][c] * x[c];
+        }
+        x[r] = v;
+    }
+    for r in (0..5).rev() {
+        let mut v = x[r];
+        for c in r + 1..5 {
+            v -= lu[r][c] * x[c];
+        }
+        x[r] = v / lu[r][r];
+    }
+}
+
+impl Case for HandSolver {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn run(&mut self) -> Result<Run, String> {
+        // The static equilibrium at z_d(0) = 0.5, by hand: at rest k s1 = 0, so s1 = 0,
+        // x1 = 0.5, F = 0.
+        let start = Instant::now();
+        let mut w = black_box([hand_reference(0.0), 0.0, 0.0, 0.0, 0.0]);
+        let init_ns = start.elapsed().as_nanos() as f64;
+        let h = black_box(DT);
+        let start = Instant::now();
+        let inv_h = 1.0 / h;
+        // J = ∂F/∂w + ∂F/∂ẇ / h (rows as in hand_residual, columns x1, s1, v1, vs, F).
+        let j = [
+            [inv_h, 0.0, -1.0, 0.0, 0.0],
+            [0.0, inv_h, 0.0, -1.0, 0.0],
+            [0.0, 0.0, 2.0 * inv_h, inv_h, -1.0],
+            [0.0, 5.0, inv_h, inv_h, 0.0],
+            [1.0, 1.0, 0.0, 0.0, 0.0],
+        ];
+        let mut lu = j;
+        let mut perm = [0; 5];
+        hand_factor(&mut lu, &mut perm);
+        let abs_j = j.map(|row| row.map(f64::abs));
+        let weights = [1.0, 1.0, h, h, h * h];
+        let tolerance = 1e-10;
+        let rounding = 16.0 * f64::EPSILON;
+        let (mut g, mut dx) = ([0.0; 5], [0.0; 5]);
+        let mut iterations = 0;
+        for step in 1..=STEPS {
+            let zd = hand_reference(step as f64 * h);
+            let wn = w;
+            hand_residual(&w, &wn, inv_h, zd, &mut g);
+            let mut previous = f64::INFINITY;
+            let mut converged = false;
+            for _ in 0..10 {
+                hand_solve(&lu, &perm, &g, &mut dx);
+                let mut norm = 0.0f64;
+                for i in 0..5 {
+                    w[i] -= dx[i];
+                    norm = norm.max(weights[i] * dx[i].abs() / (1.0 + w[i].abs()));
+                }
+                iterations += 1;
+                hand_residual(&w, &wn, inv_h, zd, &mut g);
+                if !norm.is_finite() || g.iter().any(|v| !v.is_finite()) {
+                    return Err(format!("step {step}: not finite"));
+                }
+                let estimate = if previous.is_infinite() {
+                    norm
+                } else if norm < previous {
+                    let theta = norm / previous;
+                    theta / (1.0 - theta) * norm
+                } else {
+                    f64::INFINITY
+                };
+                let at_rounding = (0..5).all(|r| {
+                    g[r].abs() <= rounding
+                        || g[r].abs()
+                            <= rounding
+                                * (1.0
+                                    + (0..5)
+                                        .map(|c| abs_j[r][c] * (1.0 + w[c].abs()))
+                                        .sum::<f64>())
+                });
+                if norm == 0.0 || estimate <= tolerance || at_rounding {
+                    converged = true;
+                    break;
+                }
+                previous = norm;
+            }
+            if !converged {
+                return Err(format!("step {step}: no convergence in 10 iterations"));
+            }
+        }
+        let elapsed = start.elapsed().as_nanos() as f64;
+        black_box(&w);
+        self.w_end = w;
+        Ok(Run {
+            init_ns,
+            step_ns: elapsed / STEPS as f64,
+            iterations,
+            sparse_lu: false,
+        })
+    }
+}
+
+/// The hand-written solver's state after [`STEPS`] steps against the generated model's on
+/// the runtime: the largest |difference|.
+fn check_hand_solver() -> Result<f64, String> {
+    let traj = Smoothstep::new(0.5, 2.5, 0.0, 10.0, 4).map_err(|e| e.to_string())?;
+    let mut generated = DaeCase::new("generated", MassOnCar::default().original(), traj);
+    let mut hand = HandSolver {
+        name: "hand_solver".into(),
+        w_end: [0.0; 5],
+    };
+    generated.run()?;
+    hand.run()?;
+    Ok(generated
+        .w_end
+        .iter()
+        .zip(&hand.w_end)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs())))
 }
 
 // ---------------------------------------------------------------------------------------
@@ -593,6 +787,10 @@ fn groups() -> Vec<Group> {
                 HandMassOnCar::<true>::table2(),
                 moc,
             )));
+            g.extra.push(Box::new(HandSolver {
+                name: format!("{name}/hand_solver"),
+                w_end: [0.0; 5],
+            }));
         }
         out.push(g);
     }
@@ -719,6 +917,16 @@ fn main() {
         }
     }
 
+    if wanted("mass_on_car/original/hand_solver") {
+        match check_hand_solver() {
+            Ok(d) => eprintln!(
+                "# check: hand_solver vs generated mass_on_car/original on the runtime: max \
+                 |difference| of the states after {STEPS} steps {d:.1e}"
+            ),
+            Err(e) => eprintln!("# check: hand_solver vs generated failed: {e}"),
+        }
+    }
+
     // Every case first (the tapes are built here), then all of them measured together.
     let mut cases: Vec<Box<dyn Case>> = Vec::new();
     for g in groups() {
@@ -789,6 +997,15 @@ fn main() {
     ) {
         println!(
             "mass_on_car/original generated/hand_cos ratio={:.3}",
+            g.ns_per_step / h.ns_per_step
+        );
+    }
+    if let (Some(g), Some(h)) = (
+        get("mass_on_car/original"),
+        get("mass_on_car/original/hand_solver"),
+    ) {
+        println!(
+            "mass_on_car/original generated/hand_solver ratio={:.3}",
             g.ns_per_step / h.ns_per_step
         );
     }

@@ -266,6 +266,9 @@ pub struct Integrator<'a, D: Dae> {
     /// α₀/Δt of the last accepted one-stage (Euler, BDF) step: its Newton matrix is
     /// `∂F/∂w + scale ∂F/∂ẇ`, with the Jacobians of the last iterate still in the buffer.
     last_scale: Option<f64>,
+    /// The step size the Newton norm's weights and the column scales in the buffer were
+    /// computed for (NaN: none yet); they depend on Δt alone.
+    weights_dt: f64,
     /// Whether the dummy derivatives have been picked (at the first step).
     picked: bool,
     /// How often the dummy derivatives were picked anew.
@@ -490,6 +493,7 @@ impl<'a, D: Dae> Integrator<'a, D> {
             pivots: buffers.pivots,
             factored: None,
             last_scale: None,
+            weights_dt: f64::NAN,
             last_sparse: false,
             picked: false,
             switches: 0,
@@ -676,9 +680,10 @@ impl<'a, D: Dae> Integrator<'a, D> {
         }
         let step = self.steps + 1;
         self.last_scale = None;
-        {
+        if dt != self.weights_dt {
             let wk = split(self.real, self.n, self.kn);
             index_weights(self.dae.unknown_indices(), dt, wk.weights, wk.col_scale);
+            self.weights_dt = dt;
         }
         if !self.picked {
             self.repick(&mut known);

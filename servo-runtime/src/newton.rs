@@ -178,6 +178,10 @@ pub(crate) fn backward_ok_dense(
 ) -> bool {
     let n = g.len();
     (0..n).all(|r| {
+        // The bound is at least tol: a row within it needs no sum (a NaN goes on and fails).
+        if g[r].abs() <= tol {
+            return true;
+        }
         let row: f64 = (0..n)
             .map(|c| {
                 let j = match dwdot {
