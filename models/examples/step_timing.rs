@@ -3,7 +3,7 @@
 //! written entirely by hand (`/hand_solver`: model and loop, no servo-runtime), the
 //! reference the runtime's step is measured against.
 //!
-//! `cargo run --release -p models --example step_timing [-- [--reps N] [FILTER ...]]`
+//! `cargo run --release -p models --example step_timing [-- [--reps N] [--exact] [FILTER ...]]`
 //!
 //! Every case is a whole run of 1000 implicit-Euler steps (Δt = 0.01, Newton ≤ 10 iterations,
 //! tolerance 1e-10: [`NewtonOptions::default`]) of `Integrator::step_with` with a smoothstep
@@ -27,7 +27,9 @@
 //! each tape, and the check of the hand-written model against the generated one.
 //!
 //! FILTER arguments keep only the cases whose name contains one of them
-//! (e.g. `-- chain_collocated`).
+//! (e.g. `-- chain_collocated`); with `--exact`, only the cases named exactly (and the checks
+//! only where their case is named): `benches/callgrind.sh` counts instructions per step that
+//! way.
 //!
 //! Cases (trajectories after the seed's): the mass-on-car in minimal coordinates (original,
 //! projected, substituted) and in redundant coordinates (original, substituted), z_d from 0.5
@@ -885,10 +887,13 @@ fn loglog_slope(points: &[(f64, f64)]) -> f64 {
 
 fn main() {
     let mut reps = DEFAULT_REPS;
+    let mut exact = false;
     let mut filters: Vec<String> = Vec::new();
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
-        if a == "--reps" {
+        if a == "--exact" {
+            exact = true;
+        } else if a == "--reps" {
             reps = match args.next().and_then(|v| v.parse().ok()) {
                 Some(r) if r >= 1 => r,
                 _ => {
@@ -900,7 +905,12 @@ fn main() {
             filters.push(a);
         }
     }
-    let wanted = |name: &str| filters.is_empty() || filters.iter().any(|f| name.contains(f));
+    let wanted = |name: &str| {
+        filters.is_empty()
+            || filters
+                .iter()
+                .any(|f| if exact { name == f } else { name.contains(f) })
+    };
 
     eprintln!(
         "# {STEPS} implicit-Euler steps per run, dt = {DT}, Newton <= 10 iterations (tol 1e-10); \

@@ -93,10 +93,7 @@ impl Smoothstep {
         let s = self.s;
         let u = 1.0 - tau;
         if j == 0 {
-            let n = 2 * s + 1;
-            return (s + 1..=n)
-                .map(|k| binomial(n, k) * powi(tau, k) * powi(u, n - k))
-                .sum();
+            return step_value(s, tau);
         }
         // D^m [τ^s (1−τ)^s], m = j − 1, by Rodrigues' formula for the Jacobi polynomials
         // P_n^(a,a) (x = 2τ − 1), which the three-term recurrence evaluates stably (the
@@ -114,11 +111,7 @@ impl Smoothstep {
         } else {
             (2 * s - m, m - s, 1.0, if s % 2 == 1 { -1.0 } else { 1.0 })
         };
-        let factorial: f64 = (1..=m).map(|q| q as f64).product();
-        // (2s + 1) C(2s, s) m! in one product of moderate factors (no overflow before the
-        // end for s ≤ MAX_S).
-        let lead = (2 * s + 1) as f64 * binomial(2 * s, s) * factorial;
-        sign * lead * envelope * jacobi_symmetric(n, a, x)
+        sign * lead(s, m) * envelope * jacobi_symmetric(n, a, x)
     }
 }
 
@@ -143,6 +136,39 @@ fn jacobi_symmetric(n: usize, a: usize, x: f64) -> f64 {
     p1
 }
 
+/// `p_s(τ)` for τ in [0, 1] as `τ^(s+1) Σ_{k=0}^{s} C(s+k, k) (1−τ)^k` (the Bernstein form
+/// `Σ_{k=s+1}^{2s+1} C(2s+1, k) τ^k (1−τ)^(2s+1−k)` summed by columns), by Horner's rule in
+/// 1 − τ with the binomials updated along the way: every term is positive, so there is no
+/// cancellation, and no power or binomial is computed afresh (exact for dyadic τ and small s).
+fn step_value(s: usize, tau: f64) -> f64 {
+    let u = 1.0 - tau;
+    // C(2s, s), then C(s+k−1, k−1) = C(s+k, k) k / (s+k) going down.
+    let mut c = 1.0;
+    for i in 0..s {
+        c = c * (2 * s - i) as f64 / (i + 1) as f64;
+    }
+    let mut acc = c;
+    for k in (1..=s).rev() {
+        c = c * k as f64 / (s + k) as f64;
+        acc = acc * u + c;
+    }
+    acc * powi(tau, s + 1)
+}
+
+/// (2s + 1) C(2s, s) m!, the leading factor of D^(m+1) p_s, in one product of moderate factors
+/// (no overflow before the end for s ≤ MAX_S).
+fn lead(s: usize, m: usize) -> f64 {
+    let mut r = (2 * s + 1) as f64;
+    for i in 0..s {
+        r = r * (2 * s - i) as f64 / (i + 1) as f64;
+    }
+    for q in 2..=m {
+        r *= q as f64;
+    }
+    r
+}
+
+#[cfg(test)]
 fn binomial(n: usize, k: usize) -> f64 {
     if k > n {
         return 0.0;
@@ -169,6 +195,8 @@ impl Trajectory for Smoothstep {
     fn derivatives(&self, t: f64, out: &mut [f64]) {
         let span = self.tf - self.t0;
         let tau = (t - self.t0) / span;
+        // (z1 − z0) / span^j, by one division per order.
+        let mut scale = self.z1 - self.z0;
         for (j, o) in out.iter_mut().enumerate() {
             *o = if tau <= 0.0 {
                 if j == 0 { self.z0 } else { 0.0 }
@@ -176,10 +204,10 @@ impl Trajectory for Smoothstep {
                 if j == 0 { self.z1 } else { 0.0 }
             } else {
                 let p = self.polynomial_derivative(tau, j);
-                let scale = libm::pow(span, -(j as f64));
                 let base = if j == 0 { self.z0 } else { 0.0 };
-                base + (self.z1 - self.z0) * p * scale
+                base + p * scale
             };
+            scale /= span;
         }
     }
 }
@@ -244,6 +272,30 @@ mod tests {
                         "s = {s}, j = {j}, τ = {tau}: {direct} vs {stable}"
                     );
                 }
+            }
+        }
+    }
+
+    /// The value by Horner's rule in 1 − τ against the Bernstein sum term by term (all terms
+    /// positive in both, so both are accurate to a few ε relative), for every s and τ on
+    /// both sides of 1/2.
+    #[test]
+    fn the_value_is_the_bernstein_sum() {
+        for s in 0..=Smoothstep::MAX_S {
+            let n = 2 * s + 1;
+            for &tau in &[1e-3, 0.1, 0.37, 0.5, 0.500001, 0.81, 0.999] {
+                let sum: f64 = (s + 1..=n)
+                    .map(|k| {
+                        binomial(n, k)
+                            * libm::pow(tau, k as f64)
+                            * libm::pow(1.0 - tau, (n - k) as f64)
+                    })
+                    .sum();
+                let value = step_value(s, tau);
+                assert!(
+                    (value - sum).abs() <= 1e-13 * sum,
+                    "s = {s}, τ = {tau}: {value} vs {sum}"
+                );
             }
         }
     }
