@@ -38,7 +38,10 @@
 //! substituted), 0 → 2 m in 15 s, s = 2f; the damped chain with the output at the driven mass
 //! (`chain_collocated.servo`, index 3 for every f) for f = 2, 4, 8, 16, 32, 64 (original,
 //! projected, substituted), 0 → 2 m in 15 s, s = 2 (f = 32 and 64 only in `--release`
-//! builds). Each through the generated type and through the tape; the mass-on-car's original
+//! builds); the crane (`crane.servo`, nonlinear with a geometric constraint: original and
+//! substituted), the load (0, −4) → (1, −3) m in 6 s, s = 6, from the hanging rope
+//! (`servo_seed::experiments::crane`). Each through the generated type and through the tape;
+//! the mass-on-car's original
 //! form also by hand (`/hand`, cos α computed once; `/hand_cos`, cos α on every call like the
 //! generated code), on the same `Integrator`.
 //!
@@ -55,13 +58,14 @@ use std::f64::consts::FRAC_PI_4;
 use std::hint::black_box;
 use std::time::Instant;
 
-use models::{Chain, ChainCollocated, MassOnCar, MassOnCarExtended, MassOnCarRedundant};
+use models::{Chain, ChainCollocated, Crane, MassOnCar, MassOnCarExtended, MassOnCarRedundant};
 use servo_model::FormulationKind;
 use servo_runtime::tape::TapeDae;
 use servo_runtime::{
-    Buffers, Dae, Integrator, Method, NewtonOptions, Smoothstep, Sparsity, Trajectory,
+    Buffers, Dae, Integrator, Method, NewtonOptions, Smoothstep, Sparsity,
     consistent_initial_values,
 };
+use servo_seed::experiments::crane;
 
 // Sizes beyond the library's defaults (f = 2), from the same files (relative to the models
 // crate).
@@ -91,6 +95,7 @@ fn source(file: &str) -> &'static str {
         "mass_on_car_extended.servo" => include_str!("../mass_on_car_extended.servo"),
         "chain.servo" => include_str!("../chain.servo"),
         "chain_collocated.servo" => include_str!("../chain_collocated.servo"),
+        "crane.servo" => include_str!("../crane.servo"),
         _ => panic!("no source for {file}"),
     }
 }
@@ -482,7 +487,10 @@ trait Case {
 struct DaeCase<D> {
     name: String,
     dae: D,
-    traj: Smoothstep,
+    /// One reference per output.
+    trajs: Vec<Smoothstep>,
+    /// The consistent initialization's guess by unknown name (`None`: zero).
+    guess: Option<fn(&str) -> f64>,
     orders: Vec<usize>,
     real: Vec<f64>,
     pivots: Vec<usize>,
@@ -493,6 +501,16 @@ struct DaeCase<D> {
 
 impl<D: Dae + Clone> DaeCase<D> {
     fn new(name: impl Into<String>, dae: D, traj: Smoothstep) -> DaeCase<D> {
+        DaeCase::with(name, dae, vec![traj], None)
+    }
+
+    /// A case with a reference per output and a guess for the consistent initialization.
+    fn with(
+        name: impl Into<String>,
+        dae: D,
+        trajs: Vec<Smoothstep>,
+        guess: Option<fn(&str) -> f64>,
+    ) -> DaeCase<D> {
         let n = dae.dimension();
         let kn = dae.known_len();
         DaeCase {
@@ -504,20 +522,17 @@ impl<D: Dae + Clone> DaeCase<D> {
             w: vec![0.0; n],
             w_end: vec![0.0; n],
             dae,
-            traj,
+            trajs,
+            guess,
         }
     }
 }
 
 /// The known signals at `t`: per output, z_d and its derivatives up to the formulation's
-/// order (every model here has one output, and so one trajectory).
+/// order.
 #[inline]
-fn fill_known(traj: &Smoothstep, orders: &[usize], t: f64, k: &mut [f64]) {
-    let mut at = 0;
-    for d in orders {
-        traj.derivatives(t, &mut k[at..at + d + 1]);
-        at += d + 1;
-    }
+fn fill_known(trajs: &[Smoothstep], orders: &[usize], t: f64, k: &mut [f64]) {
+    servo_runtime::reference_signals(trajs, orders, t, k);
 }
 
 impl<D: Dae + Clone> Case for DaeCase<D> {
@@ -528,11 +543,15 @@ impl<D: Dae + Clone> Case for DaeCase<D> {
     fn run(&mut self) -> Result<Run, String> {
         let mut dae = self.dae.clone();
         let options = NewtonOptions::default();
-        if self.orders.iter().map(|d| d + 1).sum::<usize>() != self.k.len() {
+        if self.orders.iter().map(|d| d + 1).sum::<usize>() != self.k.len()
+            || self.orders.len() != self.trajs.len()
+        {
             return Err("the known signals are not one trajectory per output".into());
         }
-        fill_known(&self.traj, &self.orders, 0.0, &mut self.k);
-        self.w.fill(0.0);
+        fill_known(&self.trajs, &self.orders, 0.0, &mut self.k);
+        for (i, w) in self.w.iter_mut().enumerate() {
+            *w = self.guess.map_or(0.0, |g| g(dae.unknown_name(i)));
+        }
         let start = Instant::now();
         consistent_initial_values(
             &mut dae,
@@ -559,12 +578,12 @@ impl<D: Dae + Clone> Case for DaeCase<D> {
             },
         )
         .map_err(|e| e.to_string())?;
-        let (traj, orders) = (&self.traj, &self.orders[..]);
+        let (trajs, orders) = (&self.trajs[..], &self.orders[..]);
         let mut iterations = 0;
         let start = Instant::now();
         for _ in 0..STEPS {
             let stats = integrator
-                .step_with(black_box(DT), |t, out| fill_known(traj, orders, t, out))
+                .step_with(black_box(DT), |t, out| fill_known(trajs, orders, t, out))
                 .map_err(|e| e.to_string())?;
             iterations += stats.iterations;
         }
@@ -587,11 +606,11 @@ impl<D: Dae + Clone> Case for DaeCase<D> {
         for _ in 0..5 {
             let start = Instant::now();
             for i in 0..STEPS {
-                fill_known(&self.traj, &self.orders, black_box(i as f64 * DT), &mut k);
+                fill_known(&self.trajs, &self.orders, black_box(i as f64 * DT), &mut k);
                 black_box(&mut k);
             }
             reference.push(start.elapsed().as_nanos() as f64 / STEPS as f64);
-            fill_known(&self.traj, &self.orders, 5.0, &mut k);
+            fill_known(&self.trajs, &self.orders, 5.0, &mut k);
             let start = Instant::now();
             for _ in 0..STEPS {
                 dae.residual(
@@ -733,7 +752,8 @@ struct Group {
     name: String,
     generated: Box<dyn Case>,
     tape: Box<dyn FnOnce() -> Result<TapeDae, String>>,
-    traj: Smoothstep,
+    trajs: Vec<Smoothstep>,
+    guess: Option<fn(&str) -> f64>,
     extra: Vec<Box<dyn Case>>,
 }
 
@@ -747,7 +767,8 @@ fn group<D: Dae + Clone + 'static>(
         name: name.to_owned(),
         generated: Box::new(DaeCase::new(name, dae, traj)),
         tape: Box::new(tape_of),
-        traj,
+        trajs: vec![traj],
+        guess: None,
         extra: Vec::new(),
     }
 }
@@ -867,6 +888,36 @@ fn groups() -> Vec<Group> {
     }
     #[cfg(debug_assertions)]
     eprintln!("# chain_collocated f = 32, 64: only in --release builds");
+    // The crane (nonlinear, a geometric constraint): the load (0, −4) → (1, −3) m in 6 s,
+    // s = 6 (servo_seed's SLOW motion), the consistent initialization from the hanging rope.
+    let trajs = crane::SLOW.trajectories().to_vec();
+    let p = Crane::default();
+    for (kind, form) in [FORMS[0], FORMS[2]] {
+        let name = format!("crane/{form}");
+        let t = move || tape("crane.servo", &[], &[], kind);
+        let mut g = match kind {
+            FormulationKind::Original => group(&name, p.original(), trajs[0], t),
+            _ => group(&name, p.substituted(), trajs[0], t),
+        };
+        let generated: Box<dyn Case> = match kind {
+            FormulationKind::Original => Box::new(DaeCase::with(
+                &name,
+                p.original(),
+                trajs.clone(),
+                Some(crane::initial_guess),
+            )),
+            _ => Box::new(DaeCase::with(
+                &name,
+                p.substituted(),
+                trajs.clone(),
+                Some(crane::initial_guess),
+            )),
+        };
+        g.generated = generated;
+        g.trajs = trajs.clone();
+        g.guess = Some(crane::initial_guess);
+        out.push(g);
+    }
     out
 }
 
@@ -955,7 +1006,12 @@ fn main() {
                         t.residual.instrs.len(),
                         t.jacobian.instrs.len()
                     );
-                    cases.push(Box::new(DaeCase::new(tape_name.clone(), t, g.traj)));
+                    cases.push(Box::new(DaeCase::with(
+                        tape_name.clone(),
+                        t,
+                        g.trajs.clone(),
+                        g.guess,
+                    )));
                 }
                 Err(e) => cases.push(Box::new(Broken {
                     name: tape_name.clone(),
