@@ -925,8 +925,11 @@ fn scaled_solve(lu: &[f64], pivots: &[usize], row_scale: &[f64], col_scale: &[f6
         *x *= r;
     }
     lu_solve(lu, n, pivots, b);
-    for (i, x) in b.iter_mut().enumerate() {
-        *x *= col_scale[i % col_scale.len()];
+    // b holds one block per stage, each scaled by the same column scales.
+    for block in b.chunks_mut(col_scale.len().max(1)) {
+        for (x, c) in block.iter_mut().zip(col_scale) {
+            *x *= c;
+        }
     }
 }
 

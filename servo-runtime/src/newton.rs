@@ -92,7 +92,12 @@ pub(crate) fn solve<S: System>(
         system
             .factor(stats.iterations == 0)
             .map_err(|e| singular(e, step, t))?;
-        let before = system.residual_norm();
+        // Only a damped solve compares residuals across an update.
+        let before = if limits.damped {
+            system.residual_norm()
+        } else {
+            f64::NAN
+        };
         let mut norm = system.update();
         stats.iterations += 1;
         if limits.damped {
