@@ -1023,10 +1023,14 @@ impl<D: Dae> System for OneStage<'_, D> {
             self.dae
                 .jacobians(t, self.trial, self.wdot, self.known, self.dw, self.dwdot);
             if self.picked.slots.is_empty() {
-                for r in 0..n {
-                    for c in 0..n {
-                        let i = r * n + c;
-                        self.jac[i] = (self.dw[i] + scale * self.dwdot[i]) * self.col_scale[c];
+                let rows = self.jac[..n * n]
+                    .chunks_exact_mut(n)
+                    .zip(self.dw[..n * n].chunks_exact(n))
+                    .zip(self.dwdot[..n * n].chunks_exact(n));
+                for ((jac, dw), dwdot) in rows {
+                    for (((j, a), b), c) in jac.iter_mut().zip(dw).zip(dwdot).zip(&*self.col_scale)
+                    {
+                        *j = (a + scale * b) * c;
                     }
                 }
             } else {

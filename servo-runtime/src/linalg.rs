@@ -25,10 +25,14 @@ pub enum Singular {
 /// above), recording row swaps in `piv`. A pivot no larger than `n ε` times the matrix's
 /// largest entry (or exactly zero) counts as singular: below that, elimination is noise.
 pub fn lu_factor(a: &mut [f64], n: usize, piv: &mut [usize]) -> Result<(), Singular> {
-    if a[..n * n].iter().any(|x| !x.is_finite()) {
-        return Err(Singular::NonFinite);
+    // The largest magnitude, and no non-finite entry, in one pass.
+    let mut scale = 0.0f64;
+    for x in &a[..n * n] {
+        if !x.is_finite() {
+            return Err(Singular::NonFinite);
+        }
+        scale = scale.max(x.abs());
     }
-    let scale = a[..n * n].iter().fold(0.0f64, |m, x| m.max(x.abs()));
     for k in 0..n {
         let (mut p, mut best) = (k, 0.0);
         for r in k..n {
@@ -46,17 +50,20 @@ pub fn lu_factor(a: &mut [f64], n: usize, piv: &mut [usize]) -> Result<(), Singu
         }
         piv[k] = p;
         if p != k {
-            for c in 0..n {
-                a.swap(k * n + c, p * n + c);
-            }
+            let (top, bottom) = a.split_at_mut(p * n);
+            top[k * n..(k + 1) * n].swap_with_slice(&mut bottom[..n]);
         }
-        let d = a[k * n + k];
-        for r in k + 1..n {
-            let l = a[r * n + k] / d;
-            a[r * n + k] = l;
+        // The rows below the pivot row, as slices (no index arithmetic or bounds checks in
+        // the inner loop; the same operations in the same order).
+        let (upper, lower) = a[..n * n].split_at_mut((k + 1) * n);
+        let pivot_row = &upper[k * n..];
+        let d = pivot_row[k];
+        for row in lower.chunks_exact_mut(n) {
+            let l = row[k] / d;
+            row[k] = l;
             if l != 0.0 {
-                for c in k + 1..n {
-                    a[r * n + c] -= l * a[k * n + c];
+                for (x, u) in row[k + 1..].iter_mut().zip(&pivot_row[k + 1..]) {
+                    *x -= l * u;
                 }
             }
         }
@@ -67,10 +74,17 @@ pub fn lu_factor(a: &mut [f64], n: usize, piv: &mut [usize]) -> Result<(), Singu
 /// The power of two s with `s x ∈ [1, 2)` (`x` finite and positive; 1 otherwise): a scale
 /// that multiplies without rounding.
 pub fn reciprocal_power_of_two(x: f64) -> f64 {
-    if x.is_finite() && x > 0.0 {
-        libm::ldexp(1.0, -libm::ilogb(x))
+    if !(x.is_finite() && x > 0.0) {
+        return 1.0;
+    }
+    // A normal x = m · 2^e (m in [1, 2)) has the biased exponent e + 1023 in bits 52..63;
+    // 2^−e is normal for e in −1022..=1022: its biased exponent is 1023 − e.
+    let biased = (x.to_bits() >> 52) as i64;
+    if (2..=2045).contains(&biased) {
+        f64::from_bits(((2046 - biased) as u64) << 52)
     } else {
-        1.0
+        // Subnormal x, or 2^−e beyond the normal range: let libm handle the edges.
+        libm::ldexp(1.0, -libm::ilogb(x))
     }
 }
 
@@ -144,6 +158,33 @@ mod tests {
         assert_eq!(reciprocal_power_of_two(0.0), 1.0);
         assert_eq!(reciprocal_power_of_two(0.25), 4.0);
         assert_eq!(reciprocal_power_of_two(0.3), 4.0);
+    }
+
+    /// The exponent-bit path equals libm's ldexp(1, −ilogb(x)) everywhere, across the whole
+    /// range: subnormals, the smallest and largest normals, and values between.
+    #[test]
+    fn reciprocal_powers_of_two_match_libm() {
+        let mut xs = std::vec![
+            f64::MIN_POSITIVE,
+            f64::MIN_POSITIVE * 2.0,
+            f64::MIN_POSITIVE / 2.0,
+            5e-324,
+            f64::MAX,
+            f64::MAX / 2.0,
+            1.0,
+            1.5,
+            2.0,
+            0.999_999_999_999_999_9,
+        ];
+        let mut x = 1e-310;
+        while x < 1e308 {
+            xs.push(x);
+            x *= 1.37;
+        }
+        for x in xs {
+            let expected = libm::ldexp(1.0, -libm::ilogb(x));
+            assert_eq!(reciprocal_power_of_two(x), expected, "x = {x:e}");
+        }
     }
 
     #[test]
