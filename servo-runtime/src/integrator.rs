@@ -1028,7 +1028,8 @@ impl<D: Dae> System for OneStage<'_, D> {
                     .zip(self.dw[..n * n].chunks_exact(n))
                     .zip(self.dwdot[..n * n].chunks_exact(n));
                 for ((jac, dw), dwdot) in rows {
-                    for (((j, a), b), c) in jac.iter_mut().zip(dw).zip(dwdot).zip(&*self.col_scale)
+                    for (((j, a), b), c) in
+                        jac.iter_mut().zip(dw).zip(dwdot).zip(self.col_scale.iter())
                     {
                         *j = (a + scale * b) * c;
                     }
