@@ -562,7 +562,7 @@ impl<'a, D: Dae> Integrator<'a, D> {
         };
         let nh = self.slot_count;
         let wk = split(self.real, n, kn);
-        let pk = split_picks(self.pivots, n);
+        let mut pk = split_picks(self.pivots, n);
         let dw = &wk.dw[n * n..2 * n * n];
         let work = &mut wk.jac[n * n..2 * n * n];
         // The best pick into slot_of (rebuilt below), the current one kept in cols.
@@ -575,13 +575,7 @@ impl<'a, D: Dae> Integrator<'a, D> {
         } else {
             false
         };
-        for (j, s) in d.slots.iter().enumerate() {
-            pk.slots[j] = *s as usize;
-        }
-        pk.slot_of.fill(NONE);
-        for j in 0..nh {
-            pk.slot_of[pk.pick[j]] = j;
-        }
+        index_slots(&d, &mut pk);
         if changed {
             for j in 0..nh {
                 if pk.pick[j] != pk.cols[j] {
@@ -1562,14 +1556,20 @@ fn pick_best<D: Dae>(
             picks.pick[..nh].copy_from_slice(&picks.slot_of[..nh]);
         }
     }
+    index_slots(&d, picks);
+    nh
+}
+
+/// After a pick into `picks.pick`: the DAE's slot unknowns copied into `picks.slots` and
+/// `picks.slot_of` (unknown → slot, [`NONE`] for the others) rebuilt from the pick.
+fn index_slots(d: &DummyDerivatives<'_>, picks: &mut Picks<'_>) {
     for (j, s) in d.slots.iter().enumerate() {
         picks.slots[j] = *s as usize;
     }
     picks.slot_of.fill(NONE);
-    for j in 0..nh {
-        picks.slot_of[picks.pick[j]] = j;
+    for (j, &p) in picks.pick[..d.slots.len()].iter().enumerate() {
+        picks.slot_of[p] = j;
     }
-    nh
 }
 
 /// The Newton homotopy of [`consistent_initial_values`] in `stages` stages (1: Newton's

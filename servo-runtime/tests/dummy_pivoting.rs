@@ -16,7 +16,24 @@ const G: f64 = 9.81;
 /// rope length 1, the multiplier's term 2(x, y)λ), the hidden constraints x² + y² − 1 and
 /// xu + yv, and the last equation u² + v² − 2(x² + y²)λ − g y (the rope's second derivative
 /// with the accelerations of the motion rows). The slots s₁, s₂ appear in no row.
-struct Pendulum;
+/// `candidates` are the differential unknowns whose derivatives the integrator may pick as
+/// dummies ([`Pendulum::FREE`]: all four).
+struct Pendulum {
+    candidates: &'static [u16],
+}
+
+impl Pendulum {
+    /// Every coordinate and velocity may be picked.
+    const FREE: Pendulum = Pendulum {
+        candidates: &[0, 1, 2, 3],
+    };
+    /// Only x and u: the pick made at 80° (where x and u are the best) cannot change, and
+    /// the step where the rope nears the vertical fails, since there ∂(x² + y²)/∂x = 2x and
+    /// ∂(xu + yv)/∂u = x vanish.
+    const START_PICK_ONLY: Pendulum = Pendulum {
+        candidates: &[0, 2],
+    };
+}
 
 const DW: [(u16, u16); 17] = [
     (0, 2),
@@ -114,7 +131,7 @@ impl Dae for Pendulum {
     }
     fn dummy_derivatives(&self) -> Option<DummyDerivatives<'_>> {
         Some(DummyDerivatives {
-            candidates: &[0, 1, 2, 3],
+            candidates: self.candidates,
             hidden: &[4, 5],
             slots: &[5, 6],
             initial: &[],
@@ -140,10 +157,10 @@ struct Run {
 }
 
 fn one_period(method: Method, steps: usize) -> Run {
-    one_period_of(Pendulum, method, steps).unwrap()
+    one_period_of(Pendulum::FREE, method, steps).unwrap()
 }
 
-/// One period of `dae` (the pendulum, or a variant), or the first failed step's error.
+/// One period of `dae`, or the first failed step's error.
 fn one_period_of<D: Dae>(
     dae: D,
     method: Method,
@@ -213,66 +230,9 @@ fn the_pendulum_swings_through_every_pick_with_full_order() {
     }
 }
 
-/// The pendulum with only x and u as candidates: the pick made at 80° (where x and u are
-/// the best) cannot change, and the step where the rope nears the vertical fails, since
-/// there ∂(x² + y²)/∂x = 2x and ∂(xu + yv)/∂u = x vanish.
-struct StartPickOnly;
-
-impl Dae for StartPickOnly {
-    fn dimension(&self) -> usize {
-        7
-    }
-    fn known_len(&self) -> usize {
-        0
-    }
-    fn kind(&self) -> FormulationKind {
-        FormulationKind::Extended
-    }
-    fn differential(&self) -> &[bool] {
-        Pendulum.differential()
-    }
-    fn unknown_name(&self, i: usize) -> &str {
-        ["x", "y", "u", "v", "lambda", "s1", "s2"][i]
-    }
-    fn reference_orders(&self) -> &[usize] {
-        &[]
-    }
-    fn jacobian_is_constant(&self) -> bool {
-        false
-    }
-    fn sparsity(&self) -> Sparsity<'_> {
-        Sparsity {
-            dw: &DW,
-            dwdot: &DWDOT,
-        }
-    }
-    fn residual(&mut self, t: f64, w: &[f64], wdot: &[f64], k: &[f64], f: &mut [f64]) {
-        Pendulum.residual(t, w, wdot, k, f)
-    }
-    fn jacobians(
-        &mut self,
-        t: f64,
-        w: &[f64],
-        wdot: &[f64],
-        k: &[f64],
-        dw: &mut [f64],
-        dwdot: &mut [f64],
-    ) {
-        Pendulum.jacobians(t, w, wdot, k, dw, dwdot)
-    }
-    fn dummy_derivatives(&self) -> Option<DummyDerivatives<'_>> {
-        Some(DummyDerivatives {
-            candidates: &[0, 2],
-            hidden: &[4, 5],
-            slots: &[5, 6],
-            initial: &[],
-        })
-    }
-}
-
 #[test]
 fn a_pick_that_cannot_change_fails_at_the_vertical() {
-    let outcome = one_period_of(StartPickOnly, Method::RadauIIA(3), 400);
+    let outcome = one_period_of(Pendulum::START_PICK_ONLY, Method::RadauIIA(3), 400);
     assert!(
         outcome.is_err(),
         "one period with the start pick only succeeded"
