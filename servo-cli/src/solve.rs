@@ -200,6 +200,15 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let (mut newton_worst, mut newton_at, mut most_iterations) = (0.0f64, t0, 0);
     let mut monitor = ConstraintMonitor::new(&compiled);
     let mut z_d = vec![0.0; trajectories.len()];
+    // Where each output's z_d sits in k (reference_signals packs z_d, ż_d, … per output).
+    let z_d_at: Vec<usize> = orders
+        .iter()
+        .scan(0, |at, d| {
+            let here = *at;
+            *at += d + 1;
+            Some(here)
+        })
+        .collect();
     // The extended form picks its dummy derivatives anew where the pick degrades (the
     // runtime's dummy pivoting); each switch is said on stderr, the CSV is unchanged.
     let mut pick: Vec<usize> = compiled
@@ -251,10 +260,8 @@ pub fn run(args: &Args) -> Result<(), Failure> {
                 }
             };
             let variables = compiled.eval_variables(t, integrator.state(), &k);
-            for (zi, tr) in z_d.iter_mut().zip(&trajectories) {
-                let mut value = [0.0];
-                tr.derivatives(t, &mut value);
-                *zi = value[0];
+            for (zi, &at) in z_d.iter_mut().zip(&z_d_at) {
+                *zi = k[at];
             }
             monitor.record(t, &variables, &z_d);
             table.row(&mut csv, t, &variables, iterations, residual, kappa);
