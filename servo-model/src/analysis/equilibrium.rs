@@ -29,7 +29,7 @@ const MAX_REFLECTIONS: usize = 16;
 ///
 /// A nonlinear model can rest in several equilibria with the same outputs (a pendulum
 /// hanging or upright). The one taken is the one a system at rest sits in: the fewest
-/// directions in which the potential decreases (see [`unstable_directions`]), the first
+/// directions in which the potential decreases (see [`Stiffness::unstable_directions`]), the first
 /// found among equals, so a model with a single equilibrium is unaffected.
 pub(crate) fn equilibrium(
     model: &Model,
@@ -37,13 +37,16 @@ pub(crate) fn equilibrium(
     p: Option<&Matrix>,
 ) -> Result<(Equilibrium, f64), String> {
     let mut first_error = None;
+    // Built when the first regular equilibrium is met, then shared by every candidate.
+    let mut stiffness: Option<Stiffness> = None;
     for target in [0.0, -1.0, 1.0] {
         let mut best: Option<(usize, Equilibrium)> = None;
-        let size = unknowns(model).len();
+        let system = RestSystem::new(model, cas, target);
+        let size = system.symbols.len();
         let mut starts: VecDeque<Vec<f64>> = STARTS.iter().map(|v| vec![*v; size]).collect();
         let mut reflected = false;
         while let Some(x0) = starts.pop_front() {
-            match equilibrium_at(model, cas, target, x0) {
+            match system.solve(cas, x0) {
                 Ok(eq) => {
                     // A singular configuration (a rope of length 0) is no operating point.
                     let env: HashMap<Symbol, f64> = eq
@@ -63,7 +66,9 @@ pub(crate) fn equilibrium(
                         });
                         continue;
                     }
-                    let unstable = unstable_directions(model, cas, &env);
+                    let unstable = stiffness
+                        .get_or_insert_with(|| Stiffness::new(model, cas))
+                        .unstable_directions(cas, &env);
                     // An unstable rest point: look for the other branches of the geometry
                     // from its reflections, one coordinate at a time (a pendulum's load
                     // above its pivot, reflected below it).
@@ -95,119 +100,158 @@ pub(crate) fn equilibrium(
     Err(first_error.unwrap_or_default())
 }
 
-/// At an equilibrium `env`, the number of directions in which the configuration can move
-/// with the constraints and the outputs held and the forces pushing it on: the negative
-/// eigenvalues of the stiffness K = −∂(q + C_gᵀλ + Bu)/∂y (λ, u and the states held),
-/// symmetrized and restricted to the null space of the constraint and output gradients.
-/// Zero for a hanging pendulum, one for an upright one; `usize::MAX` where it cannot be
-/// evaluated, so such a point is taken only when there is no other.
-fn unstable_directions(model: &Model, cas: &mut Cas, env: &HashMap<Symbol, f64>) -> usize {
-    let coordinates = model.coordinates().to_vec();
-    let n = coordinates.len();
-    if n == 0 {
-        // First-order dynamics only: no configuration to move (nalgebra refuses empty
-        // eigenproblems).
-        return 0;
-    }
-    let forces = forces_at_rest(model, cas);
-    let mut held: Vec<ExprId> = model.constraints().to_vec();
-    held.extend(model.outputs().iter().map(|o| o.expr));
-    let stiffness = jacobian(cas, &forces, &coordinates);
-    let gradients = jacobian(cas, &held, &coordinates);
-    let numeric = |cas: &Cas, m: &Matrix, rows: usize| -> Option<DMatrix<f64>> {
-        let mut out = DMatrix::zeros(rows, n);
-        for r in 0..rows {
-            for c in 0..n {
-                out[(r, c)] = cas.eval(m.get(r, c), env).ok().filter(|v| v.is_finite())?;
-            }
-        }
-        Some(out)
-    };
-    let (Some(k), Some(g)) = (
-        numeric(cas, &stiffness, n),
-        numeric(cas, &gradients, held.len()),
-    ) else {
-        return usize::MAX;
-    };
-    let k = -(&k + k.transpose()) / 2.0;
-    // An orthonormal basis of the null space of g: the eigenvectors of gᵀg (n × n, so
-    // complete whatever the number of rows) beyond its rank.
-    let gram = g.transpose() * &g;
-    let eigen = gram.symmetric_eigen();
-    let largest = eigen.eigenvalues.iter().copied().fold(0.0f64, f64::max);
-    let null: Vec<usize> = (0..n)
-        .filter(|&i| eigen.eigenvalues[i] <= 1e-12 * largest.max(1.0))
-        .collect();
-    let basis = DMatrix::from_fn(n, null.len(), |r, c| eigen.eigenvectors[(r, null[c])]);
-    if basis.ncols() == 0 {
-        return 0;
-    }
-    let restricted = basis.transpose() * k * &basis;
-    let scale = restricted.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-    restricted
-        .symmetric_eigenvalues()
-        .iter()
-        .filter(|e| **e < -1e-9 * scale.max(1e-300))
-        .count()
+/// The stiffness of the forces at rest and the gradients of what an equilibrium holds (the
+/// constraints and the outputs), symbolically in the coordinates: built once, evaluated at
+/// each candidate equilibrium.
+struct Stiffness {
+    /// ∂(q + C_gᵀλ + Bu)/∂y at rest, n × n.
+    stiffness: Matrix,
+    /// ∂(c_g, z)/∂y, one row per constraint and output.
+    gradients: Matrix,
+    rows: usize,
+    n: usize,
 }
 
-/// Newton on `q(y, 0, w) + C_gᵀλ + B u = 0`, `c_g = 0`, `f(y, 0, w, u) = 0`, `z = target`,
-/// starting at `x`.
-fn equilibrium_at(
-    model: &Model,
-    cas: &mut Cas,
-    target: f64,
-    mut x: Vec<f64>,
-) -> Result<Equilibrium, String> {
-    let still = at_rest(model, cas);
-    let mut eqs = forces_at_rest(model, cas);
-    eqs.extend(model.constraints());
-    for f in model.dynamics() {
-        eqs.push(cas.substitute(*f, &still));
+impl Stiffness {
+    fn new(model: &Model, cas: &mut Cas) -> Stiffness {
+        let coordinates = model.coordinates().to_vec();
+        let forces = forces_at_rest(model, cas);
+        let mut held: Vec<ExprId> = model.constraints().to_vec();
+        held.extend(model.outputs().iter().map(|o| o.expr));
+        Stiffness {
+            stiffness: jacobian(cas, &forces, &coordinates),
+            gradients: jacobian(cas, &held, &coordinates),
+            rows: held.len(),
+            n: coordinates.len(),
+        }
     }
-    let zero = cas.zero();
-    let target_e = servo_cas::number::from_f64(target).map_or(zero, |r| cas.number(r));
-    for o in model.outputs() {
-        eqs.push(cas.sub(o.expr, target_e));
-    }
-    let symbols = unknowns(model);
-    let jac = jacobian(cas, &eqs, &symbols);
-    let size = symbols.len();
-    let eval = |cas: &Cas, e: ExprId, x: &[f64]| -> Result<f64, String> {
-        let env: HashMap<Symbol, f64> = symbols.iter().copied().zip(x.iter().copied()).collect();
-        cas.eval(e, &env).map_err(|e| e.to_string())
-    };
-    for _ in 0..50 {
-        let f: Vec<f64> = eqs
+
+    /// At an equilibrium `env`, the number of directions in which the configuration can
+    /// move with the constraints and the outputs held and the forces pushing it on: the
+    /// negative eigenvalues of the stiffness K = −∂(q + C_gᵀλ + Bu)/∂y (λ, u and the states
+    /// held), symmetrized and restricted to the null space of the constraint and output
+    /// gradients. Zero for a hanging pendulum, one for an upright one; `usize::MAX` where it
+    /// cannot be evaluated, so such a point is taken only when there is no other.
+    fn unstable_directions(&self, cas: &Cas, env: &HashMap<Symbol, f64>) -> usize {
+        let n = self.n;
+        if n == 0 {
+            // First-order dynamics only: no configuration to move (nalgebra refuses empty
+            // eigenproblems).
+            return 0;
+        }
+        let numeric = |m: &Matrix, rows: usize| -> Option<DMatrix<f64>> {
+            let mut out = DMatrix::zeros(rows, n);
+            for r in 0..rows {
+                for c in 0..n {
+                    out[(r, c)] = cas.eval(m.get(r, c), env).ok().filter(|v| v.is_finite())?;
+                }
+            }
+            Some(out)
+        };
+        let (Some(k), Some(g)) = (
+            numeric(&self.stiffness, n),
+            numeric(&self.gradients, self.rows),
+        ) else {
+            return usize::MAX;
+        };
+        let k = -(&k + k.transpose()) / 2.0;
+        // An orthonormal basis of the null space of g: the eigenvectors of gᵀg (n × n, so
+        // complete whatever the number of rows) beyond its rank.
+        let gram = g.transpose() * &g;
+        let eigen = gram.symmetric_eigen();
+        let largest = eigen.eigenvalues.iter().copied().fold(0.0f64, f64::max);
+        let null: Vec<usize> = (0..n)
+            .filter(|&i| eigen.eigenvalues[i] <= 1e-12 * largest.max(1.0))
+            .collect();
+        let basis = DMatrix::from_fn(n, null.len(), |r, c| eigen.eigenvectors[(r, null[c])]);
+        if basis.ncols() == 0 {
+            return 0;
+        }
+        let restricted = basis.transpose() * k * &basis;
+        let scale = restricted.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        restricted
+            .symmetric_eigenvalues()
             .iter()
-            .map(|e| eval(cas, *e, &x))
-            .collect::<Result<_, _>>()?;
-        let norm = f.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        if !norm.is_finite() {
-            return Err("non-finite residual".to_owned());
+            .filter(|e| **e < -1e-9 * scale.max(1e-300))
+            .count()
+    }
+}
+
+/// The static equilibrium's equations with the outputs at a target, `q(y, 0, w) + C_gᵀλ +
+/// B u = 0`, `c_g = 0`, `f(y, 0, w, u) = 0`, `z = target`, and their Jacobian in the
+/// unknowns: built once per target, solved from every start.
+struct RestSystem {
+    symbols: Vec<Symbol>,
+    eqs: Vec<ExprId>,
+    jac: Matrix,
+}
+
+impl RestSystem {
+    fn new(model: &Model, cas: &mut Cas, target: f64) -> RestSystem {
+        let still = at_rest(model, cas);
+        let mut eqs = forces_at_rest(model, cas);
+        eqs.extend(model.constraints());
+        for f in model.dynamics() {
+            eqs.push(cas.substitute(*f, &still));
         }
-        if norm < 1e-13 {
-            return Ok(Equilibrium { symbols, values: x });
+        let zero = cas.zero();
+        let target_e = servo_cas::number::from_f64(target).map_or(zero, |r| cas.number(r));
+        for o in model.outputs() {
+            eqs.push(cas.sub(o.expr, target_e));
         }
-        let mut j = DMatrix::zeros(size, size);
-        for r in 0..size {
-            for c in 0..size {
-                j[(r, c)] = eval(cas, jac.get(r, c), &x)?;
+        let symbols = unknowns(model);
+        let jac = jacobian(cas, &eqs, &symbols);
+        RestSystem { symbols, eqs, jac }
+    }
+
+    /// Newton's method from `x`.
+    fn solve(&self, cas: &Cas, mut x: Vec<f64>) -> Result<Equilibrium, String> {
+        let size = self.symbols.len();
+        let eval = |e: ExprId, x: &[f64]| -> Result<f64, String> {
+            let env: HashMap<Symbol, f64> = self
+                .symbols
+                .iter()
+                .copied()
+                .zip(x.iter().copied())
+                .collect();
+            cas.eval(e, &env).map_err(|e| e.to_string())
+        };
+        for _ in 0..50 {
+            let f: Vec<f64> = self
+                .eqs
+                .iter()
+                .map(|e| eval(*e, &x))
+                .collect::<Result<_, _>>()?;
+            let norm = f.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            if !norm.is_finite() {
+                return Err("non-finite residual".to_owned());
+            }
+            if norm < 1e-13 {
+                return Ok(Equilibrium {
+                    symbols: self.symbols.clone(),
+                    values: x,
+                });
+            }
+            let mut j = DMatrix::zeros(size, size);
+            for r in 0..size {
+                for c in 0..size {
+                    j[(r, c)] = eval(self.jac.get(r, c), &x)?;
+                }
+            }
+            let rhs = nalgebra::DVector::from_vec(f.iter().map(|v| -v).collect());
+            if j.iter().any(|v| !v.is_finite()) {
+                return Err("non-finite Jacobian of the equilibrium equations".to_owned());
+            }
+            let dx = j
+                .lu()
+                .solve(&rhs)
+                .ok_or_else(|| "singular Jacobian of the equilibrium equations".to_owned())?;
+            for (xi, d) in x.iter_mut().zip(dx.iter()) {
+                *xi += d;
             }
         }
-        let rhs = nalgebra::DVector::from_vec(f.iter().map(|v| -v).collect());
-        if j.iter().any(|v| !v.is_finite()) {
-            return Err("non-finite Jacobian of the equilibrium equations".to_owned());
-        }
-        let dx = j
-            .lu()
-            .solve(&rhs)
-            .ok_or_else(|| "singular Jacobian of the equilibrium equations".to_owned())?;
-        for (xi, d) in x.iter_mut().zip(dx.iter()) {
-            *xi += d;
-        }
+        Err("Newton did not converge in 50 iterations".to_owned())
     }
-    Err("Newton did not converge in 50 iterations".to_owned())
 }
 
 /// Every velocity and t at zero.
