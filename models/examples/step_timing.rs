@@ -763,12 +763,23 @@ fn group<D: Dae + Clone + 'static>(
     traj: Smoothstep,
     tape_of: impl FnOnce() -> Result<TapeDae, String> + 'static,
 ) -> Group {
+    group_with(name, dae, vec![traj], None, tape_of)
+}
+
+/// [`group`] with a reference per output and a guess for the consistent initialization.
+fn group_with<D: Dae + Clone + 'static>(
+    name: &str,
+    dae: D,
+    trajs: Vec<Smoothstep>,
+    guess: Option<fn(&str) -> f64>,
+    tape_of: impl FnOnce() -> Result<TapeDae, String> + 'static,
+) -> Group {
     Group {
         name: name.to_owned(),
-        generated: Box::new(DaeCase::new(name, dae, traj)),
+        generated: Box::new(DaeCase::with(name, dae, trajs.clone(), guess)),
         tape: Box::new(tape_of),
-        trajs: vec![traj],
-        guess: None,
+        trajs,
+        guess,
         extra: Vec::new(),
     }
 }
@@ -891,32 +902,15 @@ fn groups() -> Vec<Group> {
     // The crane (nonlinear, a geometric constraint): the load (0, −4) → (1, −3) m in 6 s,
     // s = 6 (servo_seed's SLOW motion), the consistent initialization from the hanging rope.
     let trajs = crane::SLOW.trajectories().to_vec();
+    let guess = Some(crane::initial_guess as fn(&str) -> f64);
     let p = Crane::default();
     for (kind, form) in [FORMS[0], FORMS[2]] {
         let name = format!("crane/{form}");
         let t = move || tape("crane.servo", &[], &[], kind);
-        let mut g = match kind {
-            FormulationKind::Original => group(&name, p.original(), trajs[0], t),
-            _ => group(&name, p.substituted(), trajs[0], t),
-        };
-        let generated: Box<dyn Case> = match kind {
-            FormulationKind::Original => Box::new(DaeCase::with(
-                &name,
-                p.original(),
-                trajs.clone(),
-                Some(crane::initial_guess),
-            )),
-            _ => Box::new(DaeCase::with(
-                &name,
-                p.substituted(),
-                trajs.clone(),
-                Some(crane::initial_guess),
-            )),
-        };
-        g.generated = generated;
-        g.trajs = trajs.clone();
-        g.guess = Some(crane::initial_guess);
-        out.push(g);
+        out.push(match kind {
+            FormulationKind::Original => group_with(&name, p.original(), trajs.clone(), guess, t),
+            _ => group_with(&name, p.substituted(), trajs.clone(), guess, t),
+        });
     }
     out
 }
