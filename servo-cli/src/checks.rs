@@ -23,28 +23,40 @@
 
 use servo_model::Compiled;
 
+/// Which rule sized a quantity's own motion.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Sized {
+    /// Its range over the rows.
+    Range,
+    /// Its magnitude (it does not move).
+    Magnitude,
+}
+
+/// A quantity's own scale from its samples (non-finite ones left out): the range over the
+/// rows; where it does not move, the magnitude; `None` where it is zero throughout.
+fn own_scale(column: &[f64]) -> Option<(f64, Sized)> {
+    let finite = column.iter().copied().filter(|v| v.is_finite());
+    let (lo, hi, mag) = finite.fold(
+        (f64::INFINITY, f64::NEG_INFINITY, 0.0f64),
+        |(lo, hi, mag), v| (lo.min(v), hi.max(v), mag.max(v.abs())),
+    );
+    let range = hi - lo;
+    if range > 0.0 && range.is_finite() {
+        Some((range, Sized::Range))
+    } else if mag > 0.0 && mag.is_finite() {
+        Some((mag, Sized::Magnitude))
+    } else {
+        None
+    }
+}
+
 /// How the motion of each quantity sampled in `columns` (one `Vec` per quantity, its value
-/// per row) is sized: the range over the rows; where it does not move, the magnitude;
-/// where it is zero throughout, the largest scale of the others; 1 when all are zero.
-/// Non-finite samples are left out.
+/// per row) is sized: its [`own_scale`]; where it is zero throughout, the largest scale of
+/// the others; 1 when all are zero.
 pub fn motion_scales(columns: &[Vec<f64>]) -> Vec<f64> {
     let own: Vec<Option<f64>> = columns
         .iter()
-        .map(|c| {
-            let finite = c.iter().copied().filter(|v| v.is_finite());
-            let (lo, hi, mag) = finite.fold(
-                (f64::INFINITY, f64::NEG_INFINITY, 0.0f64),
-                |(lo, hi, mag), v| (lo.min(v), hi.max(v), mag.max(v.abs())),
-            );
-            let range = hi - lo;
-            if range > 0.0 && range.is_finite() {
-                Some(range)
-            } else if mag > 0.0 && mag.is_finite() {
-                Some(mag)
-            } else {
-                None
-            }
-        })
+        .map(|c| own_scale(c).map(|(scale, _)| scale))
         .collect();
     let largest = own.iter().flatten().copied().fold(0.0f64, f64::max);
     let fallback = if largest > 0.0 { largest } else { 1.0 };
@@ -284,16 +296,12 @@ impl<'a> ConstraintMonitor<'a> {
 /// Which rule of [`motion_scales`] sized the reference samples `column` of output `z`, in
 /// words: its range, its magnitude, or the others' scale.
 fn scale_phrase(column: &[f64], z: &str) -> String {
-    let finite = column.iter().copied().filter(|v| v.is_finite());
-    let (lo, hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-        (lo.min(v), hi.max(v))
-    });
-    if hi > lo {
-        format!("the range of {z}_d over the run")
-    } else if hi != 0.0 && hi.is_finite() {
-        format!("the magnitude of {z}_d, which does not move")
-    } else {
-        format!("the largest scale of the other references, or 1 ({z}_d is zero throughout)")
+    match own_scale(column) {
+        Some((_, Sized::Range)) => format!("the range of {z}_d over the run"),
+        Some((_, Sized::Magnitude)) => format!("the magnitude of {z}_d, which does not move"),
+        None => {
+            format!("the largest scale of the other references, or 1 ({z}_d is zero throughout)")
+        }
     }
 }
 
