@@ -62,8 +62,8 @@ use models::{Chain, ChainCollocated, Crane, MassOnCar, MassOnCarExtended, MassOn
 use servo_model::FormulationKind;
 use servo_runtime::tape::TapeDae;
 use servo_runtime::{
-    Buffers, Dae, Integrator, Method, NewtonOptions, Smoothstep, Sparsity,
-    consistent_initial_values,
+    Buffers, Dae, FixedEuler, Integrator, Method, NewtonOptions, PreparedSmoothstep, Smoothstep,
+    Sparsity, consistent_initial_values,
 };
 use servo_seed::experiments::crane;
 
@@ -487,8 +487,8 @@ trait Case {
 struct DaeCase<D> {
     name: String,
     dae: D,
-    /// One reference per output.
-    trajs: Vec<Smoothstep>,
+    /// One reference per output, prepared once (`Smoothstep::prepare`).
+    trajs: Vec<PreparedSmoothstep>,
     /// The consistent initialization's guess by unknown name (`None`: zero).
     guess: Option<fn(&str) -> f64>,
     orders: Vec<usize>,
@@ -522,16 +522,42 @@ impl<D: Dae + Clone> DaeCase<D> {
             w: vec![0.0; n],
             w_end: vec![0.0; n],
             dae,
-            trajs,
+            trajs: trajs.iter().map(Smoothstep::prepare).collect(),
             guess,
         }
+    }
+
+    /// The consistent initial values at t = 0 into `self.w` (from the guess), for `dae`.
+    fn initial_values(&mut self, dae: &mut D) -> Result<(), String> {
+        if self.orders.iter().map(|d| d + 1).sum::<usize>() != self.k.len()
+            || self.orders.len() != self.trajs.len()
+        {
+            return Err("the known signals are not one trajectory per output".into());
+        }
+        fill_known(&self.trajs, &self.orders, 0.0, &mut self.k);
+        for (i, w) in self.w.iter_mut().enumerate() {
+            *w = self.guess.map_or(0.0, |g| g(dae.unknown_name(i)));
+        }
+        consistent_initial_values(
+            dae,
+            0.0,
+            &self.k,
+            &mut self.w,
+            &mut Buffers {
+                real: &mut self.real,
+                pivots: &mut self.pivots,
+            },
+            NewtonOptions::default(),
+        )
+        .map(|_| ())
+        .map_err(|e| format!("consistent initial values: {e}"))
     }
 }
 
 /// The known signals at `t`: per output, z_d and its derivatives up to the formulation's
 /// order.
 #[inline]
-fn fill_known(trajs: &[Smoothstep], orders: &[usize], t: f64, k: &mut [f64]) {
+fn fill_known(trajs: &[PreparedSmoothstep], orders: &[usize], t: f64, k: &mut [f64]) {
     servo_runtime::reference_signals(trajs, orders, t, k);
 }
 
@@ -543,28 +569,8 @@ impl<D: Dae + Clone> Case for DaeCase<D> {
     fn run(&mut self) -> Result<Run, String> {
         let mut dae = self.dae.clone();
         let options = NewtonOptions::default();
-        if self.orders.iter().map(|d| d + 1).sum::<usize>() != self.k.len()
-            || self.orders.len() != self.trajs.len()
-        {
-            return Err("the known signals are not one trajectory per output".into());
-        }
-        fill_known(&self.trajs, &self.orders, 0.0, &mut self.k);
-        for (i, w) in self.w.iter_mut().enumerate() {
-            *w = self.guess.map_or(0.0, |g| g(dae.unknown_name(i)));
-        }
         let start = Instant::now();
-        consistent_initial_values(
-            &mut dae,
-            0.0,
-            &self.k,
-            &mut self.w,
-            &mut Buffers {
-                real: &mut self.real,
-                pivots: &mut self.pivots,
-            },
-            options,
-        )
-        .map_err(|e| format!("consistent initial values: {e}"))?;
+        self.initial_values(&mut dae)?;
         let init_ns = start.elapsed().as_nanos() as f64;
         let mut integrator = Integrator::new(
             dae,
@@ -625,6 +631,84 @@ impl<D: Dae + Clone> Case for DaeCase<D> {
             residual.push(start.elapsed().as_nanos() as f64 / STEPS as f64);
         }
         Some((median(&mut residual), median(&mut reference)))
+    }
+}
+
+/// A generated model on [`FixedEuler`] (arrays sized at compile time), with the same
+/// reference and initial values as its [`DaeCase`].
+struct FixedCase<D, const N: usize, const K: usize> {
+    case: DaeCase<D>,
+}
+
+impl<D: Dae + Clone, const N: usize, const K: usize> FixedCase<D, N, K> {
+    fn new(
+        name: impl Into<String>,
+        dae: D,
+        trajs: Vec<Smoothstep>,
+        guess: Option<fn(&str) -> f64>,
+    ) -> Self {
+        FixedCase {
+            case: DaeCase::with(name, dae, trajs, guess),
+        }
+    }
+}
+
+/// The timed loop of a [`FixedCase`], kept out of line so that `benches/callgrind.sh` can
+/// count it: [`STEPS`] steps with the reference evaluated in each. Returns the Newton
+/// iterations.
+#[inline(never)]
+fn fixed_steps<D: Dae, const N: usize, const K: usize>(
+    euler: &mut FixedEuler<D, N, K>,
+    trajs: &[PreparedSmoothstep],
+    orders: &[usize],
+) -> Result<usize, String> {
+    let mut iterations = 0;
+    for _ in 0..STEPS {
+        let stats = euler
+            .step_with(black_box(DT), |t, out| fill_known(trajs, orders, t, out))
+            .map_err(|e| e.to_string())?;
+        iterations += stats.iterations;
+    }
+    Ok(iterations)
+}
+
+impl<D: Dae + Clone, const N: usize, const K: usize> Case for FixedCase<D, N, K> {
+    fn name(&self) -> &str {
+        &self.case.name
+    }
+
+    fn run(&mut self) -> Result<Run, String> {
+        let c = &mut self.case;
+        let mut dae = c.dae.clone();
+        let start = Instant::now();
+        c.initial_values(&mut dae)?;
+        let init_ns = start.elapsed().as_nanos() as f64;
+        let w0: [f64; N] = c.w[..]
+            .try_into()
+            .map_err(|_| "N is not the model's size")?;
+        let mut euler = FixedEuler::<D, N, K>::new(
+            dae,
+            Method::ImplicitEuler,
+            NewtonOptions::default(),
+            0.0,
+            w0,
+        )
+        .map_err(|e| e.to_string())?;
+        let start = Instant::now();
+        let iterations = fixed_steps(&mut euler, &c.trajs, &c.orders)?;
+        let elapsed = start.elapsed().as_nanos() as f64;
+        black_box(euler.state());
+        c.w_end.copy_from_slice(euler.state());
+        Ok(Run {
+            init_ns,
+            step_ns: elapsed / STEPS as f64,
+            iterations,
+            sparse_lu: false,
+        })
+    }
+
+    fn parts(&mut self) -> Option<(f64, f64)> {
+        self.case.parts()
     }
 }
 
@@ -825,6 +909,16 @@ fn groups() -> Vec<Group> {
                 name: format!("{name}/hand_solver"),
                 w_end: [0.0; 5],
             }));
+            g.extra.push(Box::new(FixedCase::<
+                _,
+                { models::MassOnCarOriginal::N },
+                { models::MassOnCarOriginal::KNOWN },
+            >::new(
+                format!("{name}/fixed"),
+                p.original(),
+                vec![moc],
+                None,
+            )));
         }
         out.push(g);
     }
@@ -907,10 +1001,28 @@ fn groups() -> Vec<Group> {
     for (kind, form) in [FORMS[0], FORMS[2]] {
         let name = format!("crane/{form}");
         let t = move || tape("crane.servo", &[], &[], kind);
-        out.push(match kind {
+        let mut g = match kind {
             FormulationKind::Original => group_with(&name, p.original(), trajs.clone(), guess, t),
             _ => group_with(&name, p.substituted(), trajs.clone(), guess, t),
+        };
+        let fixed = format!("{name}/fixed");
+        g.extra.push(match kind {
+            FormulationKind::Original => Box::new(FixedCase::<
+                _,
+                { models::CraneOriginal::N },
+                { models::CraneOriginal::KNOWN },
+            >::new(
+                fixed, p.original(), trajs.clone(), guess
+            )),
+            _ => Box::new(FixedCase::<
+                _,
+                { models::CraneSubstituted::N },
+                { models::CraneSubstituted::KNOWN },
+            >::new(
+                fixed, p.substituted(), trajs.clone(), guess
+            )),
         });
+        out.push(g);
     }
     out
 }
@@ -1066,6 +1178,15 @@ fn main() {
     ) {
         println!(
             "mass_on_car/original generated/hand_solver ratio={:.3}",
+            g.ns_per_step / h.ns_per_step
+        );
+    }
+    if let (Some(g), Some(h)) = (
+        get("mass_on_car/original/fixed"),
+        get("mass_on_car/original/hand_solver"),
+    ) {
+        println!(
+            "mass_on_car/original fixed/hand_solver ratio={:.3}",
             g.ns_per_step / h.ns_per_step
         );
     }

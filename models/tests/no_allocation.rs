@@ -66,3 +66,38 @@ fn thousand_steps_allocate_nothing() {
     assert_eq!(after - before, 0, "allocations during 1000 steps");
     assert!(it.state()[0] > 0.0);
 }
+
+/// The same on `FixedEuler`, with the nonlinear crane (Jacobians evaluated and factored at
+/// every iteration) and a prepared reference.
+#[test]
+fn thousand_fixed_size_steps_allocate_nothing() {
+    use models::{Crane, CraneSubstituted};
+    use servo_runtime::{FixedEuler, reference_signals};
+    use servo_seed::experiments::crane;
+    let trajs = crane::SLOW.trajectories().map(|t| t.prepare());
+    let dae = Crane::default().substituted();
+    let w0: [f64; CraneSubstituted::N] =
+        core::array::from_fn(|i| crane::initial_guess(CraneSubstituted::UNKNOWNS[i]));
+    let mut euler = FixedEuler::<_, { CraneSubstituted::N }, { CraneSubstituted::KNOWN }>::new(
+        dae,
+        Method::ImplicitEuler,
+        NewtonOptions::default(),
+        0.0,
+        w0,
+    )
+    .unwrap();
+    let orders = CraneSubstituted::REFERENCE_ORDERS;
+    COUNTED.with(|c| c.set(true));
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let mut iterations = 0;
+    for _ in 0..1000 {
+        let stats = euler
+            .step_with(0.005, |t, k| reference_signals(&trajs, orders, t, k))
+            .unwrap();
+        iterations += stats.iterations;
+    }
+    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    COUNTED.with(|c| c.set(false));
+    assert_eq!(after - before, 0, "allocations during 1000 steps");
+    assert!(iterations > 1000, "the crane is nonlinear: {iterations} iterations");
+}

@@ -8,7 +8,8 @@ use std::path::PathBuf;
 use servo_model::report;
 use servo_model::{Compiled, FormulationKind, Model};
 use servo_runtime::{
-    Dae, Method, NewtonOptions, Schedule, Smoothstep, SolveError, Trajectory, reference_signals,
+    Dae, Method, NewtonOptions, PreparedSmoothstep, Schedule, Smoothstep, SolveError, Trajectory,
+    reference_signals,
 };
 
 use crate::Failure;
@@ -217,14 +218,16 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         .map(|d| d.initial.iter().map(|&u| usize::from(u)).collect())
         .unwrap_or_default();
     let mut switches_said = 0usize;
+    // Evaluated at every step (and row): the polynomials' constants computed once.
+    let prepared: Vec<PreparedSmoothstep> = trajectories.iter().map(Smoothstep::prepare).collect();
     let solved = servo_runtime::integrate(
         dae,
         &schedule,
-        |t, out| reference_signals(&trajectories, orders, t, out),
+        |t, out| reference_signals(&prepared, orders, t, out),
         |integrator, stats| {
             // Rows at t0 + i·dt exactly (the integrator's clock sums the steps).
             let t = schedule.time(integrator.steps());
-            reference_signals(&trajectories, orders, t, &mut k);
+            reference_signals(&prepared, orders, t, &mut k);
             let (iterations, residual, kappa) = match stats {
                 None => (0, 0.0, args.condition.then_some(f64::NAN)),
                 Some(stats) => {

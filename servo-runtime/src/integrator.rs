@@ -21,7 +21,7 @@ use crate::linalg::{
     Singular, equilibrate_rows, lu_factor, lu_solve, reciprocal_power_of_two, sparse_lu_factor,
     sparse_lu_solve,
 };
-use crate::newton::{self, Limits, System, max_abs, nan_max, weighted};
+use crate::newton::{self, Limits, NanMax, System, max_abs, weighted};
 
 /// Which fixed-step method.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -56,7 +56,7 @@ impl Method {
 }
 
 /// BDF coefficients α₀ … α_k of `ẇ_{n+1} ≈ (1/h) Σ α_j w_{n+1−j}`.
-const BDF: [[f64; 6]; 5] = [
+pub(crate) const BDF: [[f64; 6]; 5] = [
     [1.0, -1.0, 0.0, 0.0, 0.0, 0.0],
     [1.5, -2.0, 0.5, 0.0, 0.0, 0.0],
     [11.0 / 6.0, -3.0, 1.5, -1.0 / 3.0, 0.0, 0.0],
@@ -66,7 +66,7 @@ const BDF: [[f64; 6]; 5] = [
 
 /// The extrapolation to t_{n+1} of the polynomial of degree p through w_n, …, w_{n−p}:
 /// `Σ_j (−1)^j C(p+1, j+1) w_{n−j}` (row p).
-const EXTRAPOLATION: [[f64; 5]; 5] = [
+pub(crate) const EXTRAPOLATION: [[f64; 5]; 5] = [
     [1.0, 0.0, 0.0, 0.0, 0.0],
     [2.0, -1.0, 0.0, 0.0, 0.0],
     [3.0, -3.0, 1.0, 0.0, 0.0],
@@ -425,7 +425,7 @@ fn dummy_derivatives_fit(d: &DummyDerivatives<'_>, n: usize) -> bool {
 
 /// `Δt^(k_j − 1)` per unknown j of index k_j into `weights` (all ones without indices), and
 /// the column scales of the Newton matrix, powers of two near `1/weight`.
-fn index_weights(indices: &[u8], dt: f64, weights: &mut [f64], col_scale: &mut [f64]) {
+pub(crate) fn index_weights(indices: &[u8], dt: f64, weights: &mut [f64], col_scale: &mut [f64]) {
     for (j, (w, c)) in weights.iter_mut().zip(col_scale.iter_mut()).enumerate() {
         let k = indices.get(j).copied().unwrap_or(1);
         *w = 1.0;
@@ -1067,16 +1067,16 @@ impl<D: Dae> System for OneStage<'_, D> {
                 self.dx,
             ),
         }
-        let mut norm: f64 = 0.0;
+        let mut norm = NanMax::new();
         for i in 0..n {
             self.trial[i] += self.dx[i];
             self.wdot[i] = (self.alpha0 * self.trial[i] + self.beta[i]) / self.dt;
-            norm = nan_max(norm, weighted(self.dx[i], self.trial[i], self.weights[i]));
+            norm.push(weighted(self.dx[i], self.trial[i], self.weights[i]));
         }
         self.picked.apply(self.trial, self.wdot);
         self.dae
             .residual(self.t, self.trial, self.wdot, self.known, self.f);
-        norm
+        norm.get()
     }
 
     fn residual_norm(&self) -> f64 {
@@ -1277,18 +1277,18 @@ impl<D: Dae> System for Stages<'_, D> {
         }
         self.stage_values();
         // The update of the stage values, h Σ a_ij ΔK_j, weighted like a state update.
-        let mut norm: f64 = 0.0;
+        let mut norm = NanMax::new();
         for i in 0..s {
             for q in 0..n {
                 let mut d = 0.0;
                 for j in 0..s {
                     d += self.dt * self.a[i][j] * self.dx[j * n + q];
                 }
-                norm = nan_max(norm, weighted(d, self.stage[i * n + q], self.weights[q]));
+                norm.push(weighted(d, self.stage[i * n + q], self.weights[q]));
             }
         }
         self.residuals();
-        norm
+        norm.get()
     }
 
     fn residual_norm(&self) -> f64 {
@@ -1360,13 +1360,13 @@ impl<D: Dae> System for Equilibrium<'_, D> {
             self.dx[i] = -self.f[i];
         }
         lu_solve(self.lu, n, self.pivots, self.dx);
-        let mut norm: f64 = 0.0;
+        let mut norm = NanMax::new();
         for i in 0..n {
             self.w[i] += self.dx[i];
-            norm = nan_max(norm, weighted(self.dx[i], self.w[i], 1.0));
+            norm.push(weighted(self.dx[i], self.w[i], 1.0));
         }
         self.residual();
-        norm
+        norm.get()
     }
 
     fn residual_norm(&self) -> f64 {
@@ -1393,14 +1393,14 @@ impl<D: Dae> System for Equilibrium<'_, D> {
     }
 
     fn backtrack(&mut self) -> f64 {
-        let mut norm: f64 = 0.0;
+        let mut norm = NanMax::new();
         for i in 0..self.w.len() {
             self.dx[i] *= 0.5;
             self.w[i] -= self.dx[i];
-            norm = nan_max(norm, weighted(self.dx[i], self.w[i], 1.0));
+            norm.push(weighted(self.dx[i], self.w[i], 1.0));
         }
         self.residual();
-        norm
+        norm.get()
     }
 }
 

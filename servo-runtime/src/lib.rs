@@ -3,7 +3,8 @@
 //! It defines the contract every compiled model implements, [`Dae`] (generated code through
 //! `servo_model!`, and the run-time tape of the CLI), the fixed-step integrators over it
 //! ([`Integrator`]: implicit Euler, linear implicit Euler, BDF 2–5, Radau IIA, with Newton and
-//! caller-owned buffers, no allocation in a step), consistent initial values, trajectories,
+//! caller-owned buffers, no allocation in a step; [`FixedEuler`]: the same implicit Euler on
+//! arrays sized at compile time, for real-time loops), consistent initial values, trajectories,
 //! and the math the generated code calls ([`math`]), so that generated code names only
 //! `servo_runtime::…` paths. `no_std` without the default `std` feature; with it, the tape
 //! ([`tape`]) and the one-call solve [`integrate`] over a [`Schedule`].
@@ -12,6 +13,7 @@
 pub mod analysis;
 pub mod dae;
 pub mod dummies;
+pub mod fixed;
 pub mod integrator;
 pub mod linalg;
 pub mod math;
@@ -27,6 +29,7 @@ pub use analysis::{ModelAnalysis, Realization};
 #[cfg(feature = "std")]
 pub use dae::OwnedDummyDerivatives;
 pub use dae::{Dae, DummyDerivatives, FormulationKind, Sparsity};
+pub use fixed::FixedEuler;
 pub use integrator::{
     Buffers, Integrator, Method, NewtonOptions, SolveError, StepStats, consistent_initial_values,
 };
@@ -36,4 +39,6 @@ pub use linalg::SparsePlan;
 #[cfg(feature = "std")]
 pub use run::{Schedule, integrate, integrate_from};
 pub use sampled::Sampled;
-pub use trajectory::{Smoothstep, Trajectory, TrajectoryError, reference_signals};
+pub use trajectory::{
+    PreparedSmoothstep, Smoothstep, Trajectory, TrajectoryError, reference_signals,
+};

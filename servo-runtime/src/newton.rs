@@ -158,17 +158,44 @@ pub(crate) fn singular(e: Singular, step: usize, t: f64) -> SolveError {
 
 /// `max |v_i|`, NaN if any entry is NaN (`f64::max` would drop it, and a NaN residual
 /// would then pass the convergence test).
+#[inline]
 pub(crate) fn max_abs(v: &[f64]) -> f64 {
-    v.iter().fold(0.0f64, |m, x| nan_max(m, x.abs()))
+    let mut m = NanMax::new();
+    for x in v {
+        m.push(x.abs());
+    }
+    m.get()
 }
 
-/// `a.max(b)`, but NaN if either is NaN.
-#[inline]
-pub(crate) fn nan_max(a: f64, b: f64) -> f64 {
-    if a.is_nan() || b.is_nan() {
-        f64::NAN
-    } else {
-        a.max(b)
+/// The largest of non-negative values, NaN if any is NaN, without a branch per value: the
+/// maximum by a compare-and-select (which passes over a NaN) beside their sum (which keeps
+/// it: a sum of non-negative values is NaN only if one of them is).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct NanMax {
+    max: f64,
+    sum: f64,
+}
+
+impl NanMax {
+    #[inline]
+    pub(crate) fn new() -> NanMax {
+        NanMax { max: 0.0, sum: 0.0 }
+    }
+
+    /// Take in `v ≥ 0` (or NaN).
+    #[inline]
+    pub(crate) fn push(&mut self, v: f64) {
+        self.max = if v > self.max { v } else { self.max };
+        self.sum += v;
+    }
+
+    #[inline]
+    pub(crate) fn get(self) -> f64 {
+        if self.sum.is_nan() {
+            f64::NAN
+        } else {
+            self.max
+        }
     }
 }
 

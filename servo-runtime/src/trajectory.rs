@@ -91,28 +91,82 @@ impl Smoothstep {
     /// `p_s^(j)(τ)` for τ in [0, 1].
     pub fn polynomial_derivative(&self, tau: f64, j: usize) -> f64 {
         let s = self.s;
-        let u = 1.0 - tau;
         if j == 0 {
-            return step_value(s, tau);
+            let mut coefficients = [0.0; Self::MAX_S + 1];
+            value_coefficients(s, &mut coefficients);
+            return step_value(&coefficients[..=s], tau);
         }
-        // D^m [τ^s (1−τ)^s], m = j − 1, by Rodrigues' formula for the Jacobi polynomials
-        // P_n^(a,a) (x = 2τ − 1), which the three-term recurrence evaluates stably (the
-        // Leibniz sum alternates and loses all digits for s ≳ 30 at middle orders):
-        //   m ≤ s:      (−1)^m m! (τ(1−τ))^(s−m) P_m^(s−m, s−m)(x),
-        //   s < m ≤ 2s: (−1)^s m! P_(2s−m)^(m−s, m−s)(x).
-        let m = j - 1;
-        if m > 2 * s {
+        if j - 1 > 2 * s {
             return 0.0;
         }
-        let x = 2.0 * tau - 1.0;
-        let (n, a, envelope, sign) = if m <= s {
-            let odd = m % 2 == 1;
-            (m, s - m, powi(tau * u, s - m), if odd { -1.0 } else { 1.0 })
-        } else {
-            (2 * s - m, m - s, 1.0, if s % 2 == 1 { -1.0 } else { 1.0 })
-        };
-        sign * lead(s, m) * envelope * jacobi_symmetric(n, a, x)
+        derivative_with_lead(s, tau, j - 1, lead(s, j - 1))
     }
+
+    /// The same smoothstep with the constants of its polynomial computed once (for a
+    /// reference evaluated at every step of a real-time loop).
+    pub fn prepare(&self) -> PreparedSmoothstep {
+        let mut value = [0.0; Self::MAX_S + 1];
+        value_coefficients(self.s, &mut value);
+        let mut leads = [0.0; 2 * Self::MAX_S + 1];
+        for (m, l) in leads.iter_mut().enumerate().take(2 * self.s + 1) {
+            *l = lead(self.s, m);
+        }
+        PreparedSmoothstep {
+            step: *self,
+            value,
+            leads,
+        }
+    }
+}
+
+/// A [`Smoothstep`] whose binomials and leading factors are computed once, at
+/// [`Smoothstep::prepare`]: its derivatives are the plain smoothstep's to the last bit (the
+/// same operations in the same order), without the O(s) constants recomputed per call.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PreparedSmoothstep {
+    step: Smoothstep,
+    /// `C(s + k, k)` for k = 0 … s: the value's coefficients in 1 − τ ([`step_value`]).
+    value: [f64; Smoothstep::MAX_S + 1],
+    /// [`lead`]`(s, m)` for m = 0 … 2s.
+    leads: [f64; 2 * Smoothstep::MAX_S + 1],
+}
+
+impl PreparedSmoothstep {
+    /// The smoothstep it was prepared from.
+    pub fn smoothstep(&self) -> &Smoothstep {
+        &self.step
+    }
+
+    /// `p_s^(j)(τ)` for τ in [0, 1], as [`Smoothstep::polynomial_derivative`].
+    pub fn polynomial_derivative(&self, tau: f64, j: usize) -> f64 {
+        let s = self.step.s;
+        if j == 0 {
+            return step_value(&self.value[..=s], tau);
+        }
+        if j - 1 > 2 * s {
+            return 0.0;
+        }
+        derivative_with_lead(s, tau, j - 1, self.leads[j - 1])
+    }
+}
+
+/// `D^(m+1) p_s(τ)` for m ≤ 2s from its leading factor `lead(s, m)`.
+///
+/// D^m [τ^s (1−τ)^s] by Rodrigues' formula for the Jacobi polynomials P_n^(a,a) (x = 2τ − 1),
+/// which the three-term recurrence evaluates stably (the Leibniz sum alternates and loses all
+/// digits for s ≳ 30 at middle orders):
+///   m ≤ s:      (−1)^m m! (τ(1−τ))^(s−m) P_m^(s−m, s−m)(x),
+///   s < m ≤ 2s: (−1)^s m! P_(2s−m)^(m−s, m−s)(x).
+fn derivative_with_lead(s: usize, tau: f64, m: usize, lead: f64) -> f64 {
+    let u = 1.0 - tau;
+    let x = 2.0 * tau - 1.0;
+    let (n, a, envelope, sign) = if m <= s {
+        let odd = m % 2 == 1;
+        (m, s - m, powi(tau * u, s - m), if odd { -1.0 } else { 1.0 })
+    } else {
+        (2 * s - m, m - s, 1.0, if s % 2 == 1 { -1.0 } else { 1.0 })
+    };
+    sign * lead * envelope * jacobi_symmetric(n, a, x)
 }
 
 /// P_n^(a,a)(x), the Jacobi (Gegenbauer) polynomial with α = β = a, by the three-term
@@ -138,21 +192,29 @@ fn jacobi_symmetric(n: usize, a: usize, x: f64) -> f64 {
 
 /// `p_s(τ)` for τ in [0, 1] as `τ^(s+1) Σ_{k=0}^{s} C(s+k, k) (1−τ)^k` (the Bernstein form
 /// `Σ_{k=s+1}^{2s+1} C(2s+1, k) τ^k (1−τ)^(2s+1−k)` summed by columns), by Horner's rule in
-/// 1 − τ with the binomials updated along the way: every term is positive, so there is no
-/// cancellation, and no power or binomial is computed afresh (exact for dyadic τ and small s).
-fn step_value(s: usize, tau: f64) -> f64 {
+/// 1 − τ over `coefficients[k] = C(s+k, k)` ([`value_coefficients`]): every term is positive,
+/// so there is no cancellation (exact for dyadic τ and small s).
+fn step_value(coefficients: &[f64], tau: f64) -> f64 {
     let u = 1.0 - tau;
-    // C(2s, s), then C(s+k−1, k−1) = C(s+k, k) k / (s+k) going down.
+    let mut acc = 0.0;
+    for c in coefficients.iter().rev() {
+        acc = acc * u + c;
+    }
+    acc * powi(tau, coefficients.len())
+}
+
+/// `out[k] = C(s+k, k)` for k = 0 … s: C(2s, s) first, then C(s+k−1, k−1) = C(s+k, k) k/(s+k)
+/// going down, so no binomial is computed afresh.
+fn value_coefficients(s: usize, out: &mut [f64]) {
     let mut c = 1.0;
     for i in 0..s {
         c = c * (2 * s - i) as f64 / (i + 1) as f64;
     }
-    let mut acc = c;
+    out[s] = c;
     for k in (1..=s).rev() {
         c = c * k as f64 / (s + k) as f64;
-        acc = acc * u + c;
+        out[k - 1] = c;
     }
-    acc * powi(tau, s + 1)
 }
 
 /// (2s + 1) C(2s, s) m!, the leading factor of D^(m+1) p_s, in one product of moderate factors
@@ -191,24 +253,37 @@ fn powi(x: f64, n: usize) -> f64 {
     crate::math::powi(x, n as i32)
 }
 
+/// `out[j] = z_d^(j)(t)` of `step` from its polynomial's derivatives `p(τ, j)`.
+#[inline]
+fn fill_derivatives(step: &Smoothstep, t: f64, out: &mut [f64], p: impl Fn(f64, usize) -> f64) {
+    let span = step.tf - step.t0;
+    let tau = (t - step.t0) / span;
+    // (z1 − z0) / span^j, by one division per order.
+    let mut scale = step.z1 - step.z0;
+    for (j, o) in out.iter_mut().enumerate() {
+        *o = if tau <= 0.0 {
+            if j == 0 { step.z0 } else { 0.0 }
+        } else if tau >= 1.0 {
+            if j == 0 { step.z1 } else { 0.0 }
+        } else {
+            let base = if j == 0 { step.z0 } else { 0.0 };
+            base + p(tau, j) * scale
+        };
+        scale /= span;
+    }
+}
+
 impl Trajectory for Smoothstep {
     fn derivatives(&self, t: f64, out: &mut [f64]) {
-        let span = self.tf - self.t0;
-        let tau = (t - self.t0) / span;
-        // (z1 − z0) / span^j, by one division per order.
-        let mut scale = self.z1 - self.z0;
-        for (j, o) in out.iter_mut().enumerate() {
-            *o = if tau <= 0.0 {
-                if j == 0 { self.z0 } else { 0.0 }
-            } else if tau >= 1.0 {
-                if j == 0 { self.z1 } else { 0.0 }
-            } else {
-                let p = self.polynomial_derivative(tau, j);
-                let base = if j == 0 { self.z0 } else { 0.0 };
-                base + p * scale
-            };
-            scale /= span;
-        }
+        fill_derivatives(self, t, out, |tau, j| self.polynomial_derivative(tau, j));
+    }
+}
+
+impl Trajectory for PreparedSmoothstep {
+    fn derivatives(&self, t: f64, out: &mut [f64]) {
+        fill_derivatives(&self.step, t, out, |tau, j| {
+            self.polynomial_derivative(tau, j)
+        });
     }
 }
 
@@ -291,7 +366,9 @@ mod tests {
                             * libm::pow(1.0 - tau, (n - k) as f64)
                     })
                     .sum();
-                let value = step_value(s, tau);
+                let value = Smoothstep::new(0.0, 1.0, 0.0, 1.0, s)
+                    .unwrap()
+                    .polynomial_derivative(tau, 0);
                 assert!(
                     (value - sum).abs() <= 1e-13 * sum,
                     "s = {s}, τ = {tau}: {value} vs {sum}"
@@ -330,6 +407,34 @@ mod tests {
             );
         }
         assert_eq!(p.polynomial_derivative(0.5, 130), 0.0);
+    }
+
+    /// The prepared smoothstep computes the same operations in the same order: its derivatives
+    /// are the plain one's bit for bit, at every s, inside, at and beyond the ends, for every
+    /// order including those past the polynomial's degree.
+    #[test]
+    fn prepared_equals_plain_to_the_bit() {
+        for s in 0..=Smoothstep::MAX_S {
+            let plain = Smoothstep::new(-0.3, 2.1, 0.5, 4.0, s).unwrap();
+            let prepared = plain.prepare();
+            assert_eq!(prepared.smoothstep(), &plain);
+            let orders = 2 * s + 4;
+            let (mut a, mut b) = (
+                [0.0; 2 * Smoothstep::MAX_S + 4],
+                [0.0; 2 * Smoothstep::MAX_S + 4],
+            );
+            for t in [0.0, 0.5, 0.500001, 1.3, 2.25, 3.99, 4.0, 7.0] {
+                plain.derivatives(t, &mut a[..orders]);
+                prepared.derivatives(t, &mut b[..orders]);
+                for j in 0..orders {
+                    assert_eq!(
+                        a[j].to_bits(),
+                        b[j].to_bits(),
+                        "s = {s}, t = {t}, order {j}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

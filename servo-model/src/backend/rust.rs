@@ -476,12 +476,15 @@ fn formulation_type(
             fn sparsity(&self) -> ::servo_runtime::Sparsity<'_> {
                 ::servo_runtime::Sparsity { dw: &Self::SPARSITY_DW, dwdot: &Self::SPARSITY_DWDOT }
             }
+            #[inline]
             fn residual(&mut self, t: f64, w: &[f64], wdot: &[f64], k: &[f64], f: &mut [f64]) {
                 self.eval_residual(t, w, wdot, k, f)
             }
-                        fn jacobians(&mut self, t: f64, w: &[f64], wdot: &[f64], k: &[f64], dw: &mut [f64], dwdot: &mut [f64]) {
+            #[inline]
+            fn jacobians(&mut self, t: f64, w: &[f64], wdot: &[f64], k: &[f64], dw: &mut [f64], dwdot: &mut [f64]) {
                 self.eval_jacobians(t, w, wdot, k, dw, dwdot)
             }
+            #[inline]
             fn jacobian_values(&mut self, t: f64, w: &[f64], wdot: &[f64], k: &[f64], dw: &mut [f64], dwdot: &mut [f64]) -> bool {
                 self.eval_jacobian_values(t, w, wdot, k, dw, dwdot);
                 true
