@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The CasADi peer of servo's generated crane (issue 17): CasADi-generated C for the crane's
 # original and substituted formulations, driven by the same implicit-Euler Newton loop as
-# servo's runtime (newton_ie.c), each against `step_timing`'s `crane/FORM` in the same
-# invocation (the two take the same number of Newton iterations: the loops agree).
+# servo's runtime (newton_ie.c), each against `step_timing`'s `crane/FORM` (the general
+# integrator) and `crane/FORM/fixed` (FixedEuler) in the same invocation (all take the same
+# number of Newton iterations: the loops agree).
 #
 #   bash benches/peers/run.sh [REPS]
 #
@@ -24,11 +25,16 @@ for form in original substituted; do
     if [ "$form" = substituted ]; then flag=-DSUBSTITUTED; fi
     cc -O2 $flag -o "$dir/crane_${form}_peer" benches/peers/newton_ie.c "$dir/crane_$form.c" \
         -I"$dir" -lm
-    servo=$(target/release/examples/step_timing --exact --reps "$reps" "crane/$form" 2> /dev/null)
+    servo=$(target/release/examples/step_timing --exact --reps "$reps" "crane/$form" \
+        "crane/$form/fixed" 2> /dev/null)
     peer=$("$dir/crane_${form}_peer" "$reps" 2> "$dir/crane_${form}_peer.stderr")
     echo "$servo"
     echo "$peer"
-    ns() { sed -n 's/.*ns_per_step=\([0-9.]*\).*/\1/p' <<< "$1" | head -1; }
-    awk -v s="$(ns "$servo")" -v p="$(ns "$peer")" -v f="$form" \
-        'BEGIN { printf "crane/%s servo/casadi ratio=%.3f\n", f, s / p }'
+    ns() { grep -F "$2 " <<< "$1" | sed -n 's/.*ns_per_step=\([0-9.]*\).*/\1/p' | head -1; }
+    p=$(sed -n 's/.*ns_per_step=\([0-9.]*\).*/\1/p' <<< "$peer" | head -1)
+    awk -v s="$(ns "$servo" "crane/$form")" -v x="$(ns "$servo" "crane/$form/fixed")" \
+        -v p="$p" -v f="$form" 'BEGIN {
+            printf "crane/%s servo/casadi ratio=%.3f\n", f, s / p
+            printf "crane/%s/fixed servo/casadi ratio=%.3f\n", f, x / p
+        }'
 done

@@ -99,5 +99,8 @@ fn thousand_fixed_size_steps_allocate_nothing() {
     let after = ALLOCATIONS.load(Ordering::SeqCst);
     COUNTED.with(|c| c.set(false));
     assert_eq!(after - before, 0, "allocations during 1000 steps");
-    assert!(iterations > 1000, "the crane is nonlinear: {iterations} iterations");
+    assert!(
+        iterations > 1000,
+        "the crane is nonlinear: {iterations} iterations"
+    );
 }

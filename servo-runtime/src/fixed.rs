@@ -21,17 +21,14 @@ use crate::dae::Dae;
 use crate::integrator::{
     BDF, EXTRAPOLATION, Method, NewtonOptions, SolveError, StepStats, index_weights,
 };
-use crate::linalg::{Singular, equilibrate_rows, lu_factor};
+use crate::linalg::{Singular, equilibrate_rows_inline, lu_factor_inline};
 use crate::newton::{self, Limits, NanMax, System, max_abs, weighted};
 
 /// Implicit Euler (or linear implicit Euler) over a [`Dae`] with `N` unknowns and `K` known
 /// signals, on arrays it owns. A failed step leaves it at its last good state.
 ///
-/// ```ignore
-/// type Stepper = FixedEuler<MassOnCarOriginal, { MassOnCarOriginal::N }, { MassOnCarOriginal::KNOWN }>;
-/// let mut euler = Stepper::new(model, Method::ImplicitEuler, NewtonOptions::default(), 0.0, w0)?;
-/// euler.step(0.01, &[z_d])?;
-/// ```
+/// With a generated model, `FixedEuler::<_, { CarOriginal::N }, { CarOriginal::KNOWN }>`; the
+/// runtime guide (`docs/runtime.md`, "The fastest loop") has a whole loop.
 pub struct FixedEuler<D: Dae, const N: usize, const K: usize> {
     /// The model.
     pub dae: D,
@@ -265,8 +262,8 @@ impl<D: Dae, const N: usize, const K: usize> System for Stage<'_, D, N, K> {
                 e.lu[r][c] = j * e.col_scale[c];
             }
         }
-        equilibrate_rows(e.lu.as_flattened_mut(), N, &mut e.row_scale);
-        if let Err(err) = lu_factor(e.lu.as_flattened_mut(), N, &mut e.pivots) {
+        equilibrate_rows_inline(e.lu.as_flattened_mut(), N, &mut e.row_scale);
+        if let Err(err) = lu_factor_inline(e.lu.as_flattened_mut(), N, &mut e.pivots) {
             e.factored_dt = f64::NAN;
             return Err(err);
         }
@@ -321,7 +318,7 @@ impl<D: Dae, const N: usize, const K: usize> System for Stage<'_, D, N, K> {
     }
 }
 
-/// `A⁻¹ b` from the factors of [`lu_factor`] and their row order: the operations of
+/// `A⁻¹ b` from the factors of [`crate::linalg::lu_factor`] and their row order: the operations of
 /// [`crate::linalg::lu_solve`] in the same order, with every bound known and the row swaps
 /// read through `order`.
 #[inline]

@@ -25,6 +25,13 @@ pub enum Singular {
 /// above), recording row swaps in `piv`. A pivot no larger than `n ε` times the matrix's
 /// largest entry (or exactly zero) counts as singular: below that, elimination is noise.
 pub fn lu_factor(a: &mut [f64], n: usize, piv: &mut [usize]) -> Result<(), Singular> {
+    lu_factor_inline(a, n, piv)
+}
+
+/// [`lu_factor`], inlined where it is called: with a compile-time `n` (`FixedEuler`) the
+/// loops get constant bounds.
+#[inline(always)]
+pub(crate) fn lu_factor_inline(a: &mut [f64], n: usize, piv: &mut [usize]) -> Result<(), Singular> {
     // The largest magnitude, and no non-finite entry, in one pass.
     let mut scale = 0.0f64;
     for x in &a[..n * n] {
@@ -94,6 +101,12 @@ pub fn reciprocal_power_of_two(x: f64) -> f64 {
 /// structural scaling of an index-k Newton matrix (Hairer & Wanner VII.8): its entries are
 /// then O(1) whatever Δt, so the pivots are compared at one scale.
 pub fn equilibrate_rows(a: &mut [f64], n: usize, row_scale: &mut [f64]) {
+    equilibrate_rows_inline(a, n, row_scale)
+}
+
+/// [`equilibrate_rows`], inlined where it is called (see [`lu_factor_inline`]).
+#[inline(always)]
+pub(crate) fn equilibrate_rows_inline(a: &mut [f64], n: usize, row_scale: &mut [f64]) {
     for r in 0..n {
         let row = &mut a[r * n..(r + 1) * n];
         let max = row.iter().fold(0.0f64, |m, x| m.max(x.abs()));
