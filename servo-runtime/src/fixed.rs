@@ -242,6 +242,7 @@ struct Stage<'e, D: Dae, const N: usize, const K: usize> {
 }
 
 impl<D: Dae, const N: usize, const K: usize> System for Stage<'_, D, N, K> {
+    #[inline]
     fn factor(&mut self, first: bool) -> Result<(), Singular> {
         let e = &mut *self.e;
         if self.reuse || (!first && e.constant) {
@@ -280,6 +281,7 @@ impl<D: Dae, const N: usize, const K: usize> System for Stage<'_, D, N, K> {
         Ok(())
     }
 
+    #[inline]
     fn update(&mut self) -> f64 {
         let e = &mut *self.e;
         let mut rhs = [0.0; N];
@@ -299,10 +301,12 @@ impl<D: Dae, const N: usize, const K: usize> System for Stage<'_, D, N, K> {
         norm.get()
     }
 
+    #[inline]
     fn residual_norm(&self) -> f64 {
         max_abs(&self.e.f)
     }
 
+    #[inline]
     fn backward_ok(&mut self, tol: f64) -> bool {
         let e = &*self.e;
         (0..N).all(|r| {

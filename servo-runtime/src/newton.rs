@@ -80,6 +80,7 @@ pub(crate) const BACKTRACKS: usize = 12;
 
 /// Newton's method on `system`, whose residual at the starting iterate is already evaluated;
 /// `step` and `t` name the step in errors.
+#[inline]
 pub(crate) fn solve<S: System>(
     system: &mut S,
     limits: Limits,

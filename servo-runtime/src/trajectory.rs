@@ -280,6 +280,7 @@ impl Trajectory for Smoothstep {
 }
 
 impl Trajectory for PreparedSmoothstep {
+    #[inline]
     fn derivatives(&self, t: f64, out: &mut [f64]) {
         fill_derivatives(&self.step, t, out, |tau, j| {
             self.polynomial_derivative(tau, j)
