@@ -196,6 +196,8 @@ impl Compiler {
                     let (c, rest) = cas.split_coefficient(*t);
                     if c == -number::int(1) {
                         minus.push(self.operand(cas, rest)?);
+                    } else if let Some(o) = self.earlier_negation(cas, *t) {
+                        minus.push(o);
                     } else {
                         plus.push(self.operand(cas, *t)?);
                     }
@@ -248,6 +250,27 @@ impl Compiler {
         };
         self.memo.insert(n, o);
         Ok(o)
+    }
+
+    /// The temporary of `−t`, if it was computed before `t`'s own: a sum then subtracts it
+    /// instead of adding `t` (`λ(2x − 2y)` and `λ(−2x + 2y)` are distinct canonical
+    /// products, so hash-consing alone computes both). The same value up to rounding, and to
+    /// the bit when both were evaluated in the same order (negation commutes with rounding);
+    /// a sum of three or more terms may be ordered differently from its negation. The earlier
+    /// one is always the one kept, so two sums never read each other's and the later
+    /// computation is left dead.
+    fn earlier_negation(&mut self, cas: &mut Cas, t: ExprId) -> Option<Operand> {
+        if !matches!(cas.node(t), Node::Add(_) | Node::Mul(_)) {
+            return None;
+        }
+        let Some(Operand::Temp(own)) = self.memo.get(&t).copied() else {
+            return None;
+        };
+        let negated = cas.neg(t);
+        match self.memo.get(&negated).copied() {
+            Some(Operand::Temp(earlier)) if earlier < own => Some(Operand::Temp(earlier)),
+            _ => None,
+        }
     }
 
     /// A sum, split into partial sums of at most `MAX_WIDTH` operands.

@@ -520,6 +520,22 @@ fn straight_line_program() {
     let prog = Program::compile(&mut cas, &abc, &[e]).unwrap();
     assert_eq!(prog.len(), 2, "{:?}", prog.instructions);
     assert_eq!(prog.eval(&[1.0, 2.0, 3.0]), [-5.0]);
+    // A term and its negation (distinct canonical products: l*(2*u - 2*v) and
+    // l*(-2*u + 2*v)) are computed once: the crane's residual, whose rows 5 and 7 read
+    // λ(2x_L − 2x_c) with opposite signs. By hand: one difference (2u − 2v: two scalings and
+    // a sum), one product with l, and the two outer sums: 6 instructions, not 10.
+    let e1 = parse(&mut cas, "p + l*(2*u - 2*v)");
+    let e2 = parse(&mut cas, "q + l*(-2*u + 2*v)");
+    let vars: Vec<_> = ["p", "q", "l", "u", "v"]
+        .iter()
+        .map(|s| cas.symbol(s))
+        .collect();
+    let prog = Program::compile(&mut cas, &vars, &[e1, e2]).unwrap();
+    assert_eq!(prog.len(), 6, "{:?}", prog.instructions);
+    let (p, q, l, u, v) = (0.3, -1.1, 2.5, 0.7, -0.4);
+    let out = prog.eval(&[p, q, l, u, v]);
+    assert_eq!(out[0], p + l * (2.0 * u - 2.0 * v));
+    assert_eq!(out[1], q + l * (-2.0 * u + 2.0 * v));
     // A sum of 100 terms is split: no instruction is wider than MAX_WIDTH.
     let wide = (1..=100)
         .map(|i| format!("x^{i}"))

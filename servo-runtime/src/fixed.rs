@@ -40,8 +40,8 @@ pub struct FixedEuler<D: Dae, const N: usize, const K: usize> {
     constant: bool,
     t: f64,
     steps: usize,
-    /// The accepted state w_n and the one before it, w_{n−1} (for the first iterate of
-    /// nonlinear models).
+    /// The accepted state w_n and the one before it, w_{n−1} (kept for the first iterate of
+    /// nonlinear models only).
     w: [f64; N],
     previous: [f64; N],
     /// ẇ of the last accepted step.
@@ -219,7 +219,10 @@ impl<D: Dae, const N: usize, const K: usize> FixedEuler<D, N, K> {
             reuse,
         };
         let stats = newton::solve(&mut system, limits, step, t)?;
-        self.previous = self.w;
+        // The state before is read only by the extrapolation of nonlinear models.
+        if !(self.constant || self.linear) {
+            self.previous = self.w;
+        }
         self.w = self.trial;
         self.wdot = self.trial_wdot;
         self.t = t;
