@@ -456,28 +456,7 @@ impl<'a> Lowerer<'a> {
             return None;
         }
         if name == "der" {
-            let what = "the argument of `der`";
-            let s = self.coordinate_of(&args[0], env, what)?;
-            return match self.cx.scope.class_of.get(&s) {
-                Some(Class::Coordinate) => {
-                    let v = self.cx.scope.velocity_of[&s];
-                    Some(self.use_symbol(v, span))
-                }
-                Some(Class::State) => {
-                    self.cx.error(args[0].span, format!("`der({})`: `{}` is a state; its derivative is defined in `dynamics`, and `der` applies to coordinates only", self.cx.cas.symbol_name(s), self.cx.cas.symbol_name(s)));
-                    None
-                }
-                _ => {
-                    self.cx.error(
-                        args[0].span,
-                        format!(
-                            "`der` applies to coordinates only, and `{}` is not one",
-                            self.cx.cas.symbol_name(s)
-                        ),
-                    );
-                    None
-                }
-            };
+            return self.der(&args[0], span, env);
         }
         let Some(f) = function(&name) else {
             let hint = closest(&name, &FUNCTIONS)
@@ -494,6 +473,81 @@ impl<'a> Lowerer<'a> {
         };
         let x = self.expr(&args[0], env)?;
         Some(apply(&mut self.cx.cas, f, x))
+    }
+
+    /// `der(arg)`: the velocity of a coordinate, or the total time derivative
+    /// `Σ_q ∂x/∂q · der(q) + ∂x/∂t` of an expression x of the coordinates, `let` names,
+    /// parameters and `t` (a position written as an expression, `der(l1*cos(a))`).
+    fn der(&mut self, arg: &Expr, span: Span, env: &HashMap<String, i64>) -> Option<ExprId> {
+        let names_a_variable = match &arg.kind {
+            ExprKind::Name(n) => matches!(
+                self.cx.scope.names.get(&n.to_string()),
+                Some((Entity::Variable { .. } | Entity::Poisoned, _))
+            ),
+            ExprKind::Index { .. } => true,
+            _ => false,
+        };
+        if names_a_variable {
+            let s = self.coordinate_of(arg, env, "the argument of `der`")?;
+            let name = self.cx.cas.symbol_name(s).to_owned();
+            return match self.cx.scope.class_of.get(&s) {
+                Some(Class::Coordinate) => {
+                    let v = self.cx.scope.velocity_of[&s];
+                    Some(self.use_symbol(v, span))
+                }
+                Some(Class::State) => {
+                    self.cx.error(arg.span, format!("`der({name})`: `{name}` is a state; its derivative is defined in `dynamics`, and `der` applies to coordinates only"));
+                    None
+                }
+                Some(Class::Input) => {
+                    self.cx.error(arg.span, format!("`der({name})`: `{name}` is an input, whose derivative the model does not know (`der` applies to coordinates and expressions of them)"));
+                    None
+                }
+                _ => {
+                    self.cx.error(
+                        arg.span,
+                        format!("`der` applies to coordinates only, and `{name}` is not one"),
+                    );
+                    None
+                }
+            };
+        }
+        let x = self.expr(arg, env)?;
+        let mut terms = Vec::new();
+        for s in self.cx.cas.free_symbols(x) {
+            let name = self.cx.cas.symbol_name(s).to_owned();
+            match self.cx.scope.class_of.get(&s).copied() {
+                Some(Class::Coordinate) => {
+                    let v = self.cx.scope.velocity_of[&s];
+                    let velocity = self.use_symbol(v, span);
+                    let partial = self.cx.cas.diff(x, s);
+                    terms.push(self.cx.cas.mul(&[partial, velocity]));
+                }
+                Some(Class::Time) => terms.push(self.cx.cas.diff(x, s)),
+                Some(Class::Velocity) => {
+                    self.cx.error(arg.span, format!("`der` of an expression that involves the velocity `{name}`: that is an acceleration, and the model's equations hold positions and velocities only"));
+                    return None;
+                }
+                Some(Class::State) => {
+                    self.cx.error(arg.span, format!("`der` of an expression that involves the state `{name}`: a state's derivative is defined in `dynamics`, and `der` applies to coordinates and expressions of them"));
+                    return None;
+                }
+                Some(Class::Input) => {
+                    self.cx.error(arg.span, format!("`der` of an expression that involves the input `{name}`, whose derivative the model does not know (`der` applies to coordinates and expressions of them)"));
+                    return None;
+                }
+                // Parameters are constant.
+                None => {}
+            }
+        }
+        if terms.is_empty() {
+            self.cx.error(
+                arg.span,
+                "the argument of `der` does not change with time (it involves no coordinate and not `t`), so its derivative is zero: `der` applies to coordinates and expressions of them",
+            );
+            return None;
+        }
+        Some(self.cx.cas.add(&terms))
     }
 
     /// The value of `let` number `i`, lowered on first use.
