@@ -56,13 +56,10 @@ fn a_pendulum_written_with_der_of_its_position_has_the_hand_derived_equations() 
             [mc + mass, mass * l / 2.0 * a.cos()],
             [mass * l / 2.0 * a.cos(), mass * l * l / 4.0 + j],
         ];
-        for r in 0..2 {
-            for c in 0..2 {
+        for (r, row) in expected_m.iter().enumerate() {
+            for (c, e) in row.iter().enumerate() {
                 let got = eval(mm.get(r, c));
-                assert!(
-                    (got - expected_m[r][c]).abs() < 1e-12,
-                    "M[{r}][{c}] at a = {a}: {got}"
-                );
+                assert!((got - e).abs() < 1e-12, "M[{r}][{c}] at a = {a}: {got}");
             }
         }
         let expected_f = [
