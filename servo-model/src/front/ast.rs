@@ -86,6 +86,54 @@ pub enum SectionKind {
     Dynamics(Vec<Equation>),
     /// `let name = expr;`
     Let(Binding),
+    /// `point name { mass = m, position = (x, y[, z]) }`
+    Point(Element),
+    /// `body name { mass = m, inertia = .., position = (..), angle = .. | rotation = .. }`
+    Body(Element),
+    /// `gravity = (gx, gy[, gz]);`
+    Gravity(Value),
+}
+
+/// A point or body: its name and its `key = value` fields, as written.
+#[derive(Debug, Clone)]
+pub struct Element {
+    /// The element's name.
+    pub name: Ident,
+    /// The fields, in source order.
+    pub fields: Vec<Field>,
+}
+
+/// `key = value` inside a point or body.
+#[derive(Debug, Clone)]
+pub struct Field {
+    /// The field's name (`mass`, `inertia`, `position`, `angle`, `rotation`).
+    pub key: Ident,
+    /// Its value.
+    pub value: Value,
+}
+
+/// A field's value: an expression, or a tuple `(a, b[, c])` of them.
+#[derive(Debug, Clone)]
+pub enum Value {
+    /// One expression.
+    Expr(Expr),
+    /// `(a, b, ...)`, with the span of the parentheses.
+    Tuple {
+        /// The parentheses.
+        span: Span,
+        /// The entries.
+        items: Vec<Expr>,
+    },
+}
+
+impl Value {
+    /// Where it is written.
+    pub fn span(&self) -> Span {
+        match self {
+            Value::Expr(e) => e.span,
+            Value::Tuple { span, .. } => *span,
+        }
+    }
 }
 
 impl SectionKind {
@@ -108,6 +156,9 @@ impl SectionKind {
             SectionKind::States(_) => "states",
             SectionKind::Dynamics(_) => "dynamics",
             SectionKind::Let(_) => "let",
+            SectionKind::Point(_) => "point",
+            SectionKind::Body(_) => "body",
+            SectionKind::Gravity(_) => "gravity",
         }
     }
 }

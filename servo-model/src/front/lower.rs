@@ -180,7 +180,7 @@ impl<'a> Lowerer<'a> {
     // ---- expressions -----------------------------------------------------------------------
 
     /// Lower `e` and check that it reaches only `allowed` classes of variables.
-    fn checked(&mut self, e: &Expr, allowed: &Allowed) -> Option<ExprId> {
+    pub(super) fn checked(&mut self, e: &Expr, allowed: &Allowed) -> Option<ExprId> {
         self.cx.uses.clear();
         let v = self.expr(e, &HashMap::new())?;
         self.cx.check_allowed(v, allowed);
@@ -513,6 +513,18 @@ impl<'a> Lowerer<'a> {
             };
         }
         let x = self.expr(arg, env)?;
+        self.total_derivative(x, arg.span, span)
+    }
+
+    /// `Σ_q ∂x/∂q · der(q) + ∂x/∂t`, or an error at `arg_span` if x involves a velocity, a
+    /// state or an input, or nothing that changes (no coordinate, no `t`). The velocities it
+    /// introduces are attributed to `span` (the `der` call) for later errors.
+    pub(super) fn total_derivative(
+        &mut self,
+        x: ExprId,
+        arg_span: Span,
+        span: Span,
+    ) -> Option<ExprId> {
         let mut terms = Vec::new();
         for s in self.cx.cas.free_symbols(x) {
             let name = self.cx.cas.symbol_name(s).to_owned();
@@ -525,15 +537,15 @@ impl<'a> Lowerer<'a> {
                 }
                 Some(Class::Time) => terms.push(self.cx.cas.diff(x, s)),
                 Some(Class::Velocity) => {
-                    self.cx.error(arg.span, format!("`der` of an expression that involves the velocity `{name}`: that is an acceleration, and the model's equations hold positions and velocities only"));
+                    self.cx.error(arg_span, format!("`der` of an expression that involves the velocity `{name}`: that is an acceleration, and the model's equations hold positions and velocities only"));
                     return None;
                 }
                 Some(Class::State) => {
-                    self.cx.error(arg.span, format!("`der` of an expression that involves the state `{name}`: a state's derivative is defined in `dynamics`, and `der` applies to coordinates and expressions of them"));
+                    self.cx.error(arg_span, format!("`der` of an expression that involves the state `{name}`: a state's derivative is defined in `dynamics`, and `der` applies to coordinates and expressions of them"));
                     return None;
                 }
                 Some(Class::Input) => {
-                    self.cx.error(arg.span, format!("`der` of an expression that involves the input `{name}`, whose derivative the model does not know (`der` applies to coordinates and expressions of them)"));
+                    self.cx.error(arg_span, format!("`der` of an expression that involves the input `{name}`, whose derivative the model does not know (`der` applies to coordinates and expressions of them)"));
                     return None;
                 }
                 // Parameters are constant.
@@ -542,7 +554,7 @@ impl<'a> Lowerer<'a> {
         }
         if terms.is_empty() {
             self.cx.error(
-                arg.span,
+                arg_span,
                 "the argument of `der` does not change with time (it involves no coordinate and not `t`), so its derivative is zero: `der` applies to coordinates and expressions of them",
             );
             return None;
@@ -581,6 +593,9 @@ impl<'a> Lowerer<'a> {
             "potential_energy",
             "dissipation",
             "generalized_forces",
+            "point",
+            "body",
+            "gravity",
         ]
         .iter()
         .filter_map(|k| self.cx.find(k))
@@ -761,15 +776,19 @@ impl<'a> Lowerer<'a> {
                 kind: SectionKind::KineticEnergy(e),
                 ..
             }) => self.checked(e, &validate::KINETIC_ENERGY),
+            _ if self.cx.find("point").is_some() || self.cx.find("body").is_some() => Some(zero),
             _ => {
                 let span = self
                     .cx
                     .find("potential_energy")
                     .or(self.cx.find("generalized_forces"))
                     .or(self.cx.find("dissipation"))
+                    .or(self.cx.find("gravity"))
                     .map_or(self.cx.ast.name.span(), |s| s.keyword);
-                self.cx
-                    .error(span, "the energy form needs `kinetic_energy = ...;`");
+                self.cx.error(
+                    span,
+                    "the energy form needs `kinetic_energy = ...;` (or points and bodies)",
+                );
                 None
             }
         };
@@ -841,9 +860,12 @@ impl<'a> Lowerer<'a> {
                 generalized[i] = rhs;
             }
         }
-        let (Some(t), Some(v), Some(d)) = (t, v, d) else {
+        let elements = self.multibody();
+        let (Some(t), Some(v), Some(d), Some(elements)) = (t, v, d, elements) else {
             return;
         };
+        let t = self.cx.cas.add(&[t, elements.kinetic]);
+        let v = self.cx.cas.add(&[v, elements.potential]);
         if !generalized_ok {
             return;
         }

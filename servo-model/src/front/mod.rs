@@ -14,6 +14,7 @@ mod integer;
 mod lets;
 mod limits;
 mod lower;
+mod multibody;
 pub mod parser;
 mod scope;
 mod validate;

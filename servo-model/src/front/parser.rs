@@ -76,6 +76,9 @@ pub const SECTION_KEYWORDS: &[&str] = &[
     "states",
     "dynamics",
     "let",
+    "point",
+    "body",
+    "gravity",
 ];
 
 /// Parse a `.servo` source text: one or more `model Name { ... }` declarations.
@@ -472,6 +475,29 @@ impl Parser {
             "kinetic_energy" => self.assigned(c, &word).map(SectionKind::KineticEnergy),
             "potential_energy" => self.assigned(c, &word).map(SectionKind::PotentialEnergy),
             "dissipation" => self.assigned(c, &word).map(SectionKind::Dissipation),
+            "point" | "body" => self.element(c, &word).map(|e| {
+                if word == "point" {
+                    SectionKind::Point(e)
+                } else {
+                    SectionKind::Body(e)
+                }
+            }),
+            "gravity" => {
+                if !c.is_assign() {
+                    let msg = format!("expected `=` after `gravity`, found {}", c.found());
+                    self.error(c.span(), msg);
+                    None
+                } else {
+                    c.bump();
+                    let v = self.value(c);
+                    if v.is_some() && !c.eat_punct(';') {
+                        let msg =
+                            format!("expected `;` after `gravity = (...)`, found {}", c.found());
+                        self.error(c.span(), msg);
+                    }
+                    v.map(SectionKind::Gravity)
+                }
+            }
             "const" | "let" => {
                 let b = self.binding(c);
                 if b.is_some() && !c.eat_punct(';') {
@@ -599,6 +625,46 @@ impl Parser {
                 None
             }
         }
+    }
+
+    /// `name { key = value, ... }` after `point` or `body`.
+    fn element(&mut self, c: &mut Cursor, word: &str) -> Option<Element> {
+        let name = self.ident(c, &format!("the name of the {word}"))?;
+        let fields = self.braced(c, word, |p, g| p.list(g, Self::field))?;
+        Some(Element { name, fields })
+    }
+
+    /// `key = value` inside a point or body.
+    fn field(&mut self, c: &mut Cursor) -> Option<Field> {
+        let key = self.ident(c, "a field name (mass, inertia, position, angle, rotation)")?;
+        if !c.is_assign() {
+            let msg = format!("expected `=` after `{key}`, found {}", c.found());
+            self.error(c.span(), msg);
+            return None;
+        }
+        c.bump();
+        let value = self.value(c)?;
+        Some(Field { key, value })
+    }
+
+    /// An expression, or a tuple `(a, b, ...)`: parentheses holding a comma at their top
+    /// level.
+    fn value(&mut self, c: &mut Cursor) -> Option<Value> {
+        if let Some(TokenTree::Group(g)) = c.peek().cloned()
+            && g.delimiter() == Delimiter::Parenthesis
+            && g.stream()
+                .into_iter()
+                .any(|t| matches!(&t, TokenTree::Punct(p) if p.as_char() == ','))
+        {
+            c.bump();
+            let mut inner = Cursor::of_group(&g);
+            let items = self.list(&mut inner, |p, g| p.expr(g, 1));
+            return Some(Value::Tuple {
+                span: g.span(),
+                items,
+            });
+        }
+        self.expr(c, 0).map(Value::Expr)
     }
 
     /// `name = expr`.

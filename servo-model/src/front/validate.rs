@@ -55,18 +55,26 @@ pub(super) const DYNAMICS: Allowed = Allowed {
     classes: &[Coordinate, Velocity, State, Input, Time],
     what: "a state's dynamics",
 };
+pub(super) const ELEMENT_CONSTANT: Allowed = Allowed {
+    classes: &[],
+    what: "a mass, an inertia or gravity (constants: numbers and parameters)",
+};
+pub(super) const ELEMENT_MOTION: Allowed = Allowed {
+    classes: &[Coordinate, Time],
+    what: "a position or an orientation (functions of the coordinates and `t`)",
+};
 pub(super) const OUTPUT: Allowed = Allowed {
     classes: &[Coordinate, State],
     what: "an output (outputs are functions of the coordinates, z(y))",
 };
 
 impl Context<'_> {
-    /// Each section at most once (`const` and `let` may repeat).
+    /// Each section at most once (`const`, `let`, `point` and `body` may repeat).
     pub(super) fn check_duplicate_sections(&mut self) {
         let mut seen: HashMap<&'static str, Span> = HashMap::new();
         for s in self.sections() {
             let k = s.kind.keyword();
-            if matches!(k, "const" | "let") {
+            if matches!(k, "const" | "let" | "point" | "body") {
                 continue;
             }
             if seen.contains_key(k) {
