@@ -17,6 +17,7 @@ mod flow;
 pub(crate) mod generic;
 pub(crate) mod index;
 pub mod linearize;
+mod reach;
 pub mod relative_degree;
 pub mod zeros;
 
@@ -169,6 +170,14 @@ fn analyze_at(
     cas: &mut servo_cas::Cas,
 ) -> Result<impl FnOnce(Model) -> Analysis + use<>, AnalysisError> {
     let mut warnings = Vec::new();
+
+    // An output no input reaches has no index: say so before differentiating it in vain.
+    if let Some(i) = reach::unreached_output(m) {
+        return Err(AnalysisError::IndexUndetermined(format!(
+            "no input reaches the output `{}`: neither the equations of motion nor the states' dynamics carry an input to the coordinates and states it depends on (is an input missing from `generalized_forces` or `input_matrix`?)",
+            m.outputs()[i].name
+        )));
+    }
 
     // P and the realization.
     let p = coupling::coupling_matrix(m, cas)?;
