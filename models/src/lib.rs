@@ -12,6 +12,8 @@
 //! | `chain_collocated.servo` | the damped chain with the output at the driven mass | beyond the seed |
 //! | `actuator_force.servo`, `actuator_velocity{0,1,2}.servo` | single mass with force or velocity-controlled actuators | Sect. 4.4 |
 //! | `crane.servo` | planar overhead crane, redundant coordinates | the seed's reference example (Sect. 3.2) |
+//! | `passive_arm.servo` | planar two-link arm with a passive spring joint, written with bodies | beyond the seed |
+//! | `rotary_pendulum.servo` | rotary (Furuta) pendulum, a spatial body and a point load | beyond the seed |
 //!
 //! Each file is compiled here by `servo_model!(file = "...")` into its parameter struct
 //! (e.g. [`MassOnCar`]) and one type per formulation ([`MassOnCarOriginal`], …) implementing
@@ -32,3 +34,5 @@ servo_model!(file = "actuator_velocity0.servo");
 servo_model!(file = "actuator_velocity1.servo");
 servo_model!(file = "actuator_velocity2.servo");
 servo_model!(file = "crane.servo");
+servo_model!(file = "passive_arm.servo");
+servo_model!(file = "rotary_pendulum.servo");

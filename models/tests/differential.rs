@@ -47,6 +47,8 @@ fn generated(model: &str, kind: FormulationKind) -> Option<Box<dyn Dae>> {
         "ActuatorVelocity1" => ActuatorVelocity1 { Original => original, Extended => extended, Forward => forward }
         "ActuatorVelocity2" => ActuatorVelocity2 { Original => original, Extended => extended, Forward => forward }
         "Crane" => Crane { Original => original, Substituted => substituted, Extended => extended, Forward => forward }
+        "PassiveArm" => PassiveArm { Original => original, Projected => projected, Substituted => substituted, Extended => extended, Forward => forward }
+        "RotaryPendulum" => RotaryPendulum { Original => original, Projected => projected, Substituted => substituted, Extended => extended, Forward => forward }
     }
 }
 
@@ -201,6 +203,7 @@ fn generated_equals_tape_equals_cas_and_jacobians_equal_finite_differences() {
             checked += 1;
         }
     }
-    // 10 models, 32 formulations in the table.
-    assert_eq!(checked, 47, "formulations checked");
+    // Every form of every model file: 47 for the 11 models before the multibody ones, and 5
+    // each for the passive arm and the rotary pendulum.
+    assert_eq!(checked, 57, "formulations checked");
 }

@@ -192,3 +192,135 @@ impl Cas {
             .collect()
     }
 }
+
+/// The most terms an angle sum inside sin/cos may have for [`Cas::reduce_trig`] to expand
+/// it, and the largest integer multiple it expands (`sin(4a)`): beyond, the addition formulas
+/// multiply terms faster than a hand derivation would use them.
+const MAX_ANGLE_TERMS: usize = 4;
+const MAX_ANGLE_MULTIPLE: i64 = 4;
+
+impl Cas {
+    /// The trigonometric canonical form of a sum of products: sines and cosines of sums of
+    /// angles expanded by the addition formulas into functions of the single angles, the
+    /// products multiplied out, and `sin(x)^k` (k ≥ 2) rewritten as `sin(x)^(k−2)(1 −
+    /// cos(x)^2)` until every sine appears at most linearly in each term. Two trigonometric
+    /// polynomials that are equal have the same canonical form, so `sin(a)sin(a + b) +
+    /// cos(a)cos(a + b)` becomes `cos(b)`, as a hand derivation writes it. The form can be
+    /// larger than the input (`cos(a + b)` becomes two terms): callers keep the smaller.
+    /// Expressions without sin or cos are returned unchanged.
+    pub fn reduce_trig(&mut self, e: ExprId) -> Result<ExprId, CasError> {
+        let has_trig = self
+            .topological_order(&[e])
+            .iter()
+            .any(|n| matches!(self.node(*n), Node::Func(Func::Sin | Func::Cos, _)));
+        if !has_trig {
+            return Ok(e);
+        }
+        let split = self.expand_angle_sums(e)?;
+        let mut current = self.expand(split)?;
+        // sin² → 1 − cos², term by term, until no term holds a sine squared.
+        loop {
+            self.check_budget()?;
+            let terms: Vec<ExprId> = match self.node(current) {
+                Node::Add(ts) => ts.to_vec(),
+                _ => vec![current],
+            };
+            let mut changed = false;
+            let mut next = Vec::with_capacity(terms.len() + 4);
+            for t in terms {
+                let squared = self
+                    .squared_trig_factors(t)
+                    .into_iter()
+                    .find(|(f, _)| *f == Func::Sin);
+                match squared {
+                    Some((_, x)) => {
+                        let s = self.sin(x);
+                        let c = self.cos(x);
+                        let s_inv2 = self.powi(s, -2);
+                        let rest = self.mul2(t, s_inv2);
+                        let c2 = self.powi(c, 2);
+                        let minus = self.mul2(rest, c2);
+                        next.push(rest);
+                        next.push(self.neg(minus));
+                        changed = true;
+                    }
+                    None => next.push(t),
+                }
+            }
+            current = self.add(&next);
+            if !changed {
+                return Ok(current);
+            }
+        }
+    }
+
+    /// `e` with every `sin(s)` and `cos(s)` of an angle sum `s` (at most [`MAX_ANGLE_TERMS`]
+    /// terms, integer multiples up to [`MAX_ANGLE_MULTIPLE`]) written by the addition
+    /// formulas in the functions of its terms.
+    fn expand_angle_sums(&mut self, e: ExprId) -> Result<ExprId, CasError> {
+        let mut map: HashMap<ExprId, ExprId> = HashMap::new();
+        for n in self.topological_order(&[e]) {
+            self.check_budget()?;
+            let rebuilt = self.rebuild_node(n, &map);
+            let x = match self.node(rebuilt).clone() {
+                Node::Func(f @ (Func::Sin | Func::Cos), arg) => {
+                    let (s, c) = self.sin_cos_of_sum(arg);
+                    if f == Func::Sin { s } else { c }
+                }
+                _ => rebuilt,
+            };
+            map.insert(n, x);
+        }
+        Ok(map[&e])
+    }
+
+    /// (sin x, cos x) with x split into its terms and integer multiples where that is
+    /// within the limits; the plain functions otherwise.
+    fn sin_cos_of_sum(&mut self, x: ExprId) -> (ExprId, ExprId) {
+        let plain = |cas: &mut Cas| (cas.sin(x), cas.cos(x));
+        match self.node(x).clone() {
+            Node::Add(terms) if terms.len() <= MAX_ANGLE_TERMS => {
+                let (s0, c0) = self.sin_cos_of_sum(terms[0]);
+                let rest = if terms.len() == 2 {
+                    terms[1]
+                } else {
+                    self.add(&terms[1..])
+                };
+                let (s1, c1) = self.sin_cos_of_sum(rest);
+                // sin(a + b) = sin a cos b + cos a sin b, cos(a + b) = cos a cos b − sin a sin b.
+                let (p, q) = (self.mul2(s0, c1), self.mul2(c0, s1));
+                let sin = self.add(&[p, q]);
+                let (r, u) = (self.mul2(c0, c1), self.mul2(s0, s1));
+                let nu = self.neg(u);
+                let cos = self.add(&[r, nu]);
+                (sin, cos)
+            }
+            _ => {
+                let (k, atom) = self.split_coefficient(x);
+                let Some(k) = k
+                    .is_integer()
+                    .then(|| num_traits::ToPrimitive::to_i64(&k.to_integer()))
+                    .flatten()
+                else {
+                    return plain(self);
+                };
+                if !(2..=MAX_ANGLE_MULTIPLE).contains(&k.abs()) {
+                    return plain(self);
+                }
+                // k·a = (k − 1)·a + a (sign: sin(−y) = −sin y, cos(−y) = cos y).
+                let (s1, c1) = (self.sin(atom), self.cos(atom));
+                let (mut s, mut c) = (s1, c1);
+                for _ in 1..k.abs() {
+                    let (p, q) = (self.mul2(s, c1), self.mul2(c, s1));
+                    let (r, u) = (self.mul2(c, c1), self.mul2(s, s1));
+                    let nu = self.neg(u);
+                    (s, c) = (self.add(&[p, q]), self.add(&[r, nu]));
+                }
+                if k < 0 {
+                    s = self.neg(s);
+                }
+                (s, c)
+            }
+        }
+    }
+}

@@ -116,6 +116,41 @@ fn pythagorean_identity() {
     ]);
 }
 
+/// The trigonometric canonical form: angle sums expanded by the addition formulas, sin² →
+/// 1 − cos². Expected forms by hand (the identities are the textbook ones).
+#[test]
+fn trigonometric_canonical_form() {
+    let mut cas = Cas::new();
+    let cases = [
+        // The two-link arm's M₁₂: sin a sin(a + b) + cos a cos(a + b) = cos b.
+        ("sin(a)*sin(a + b) + cos(a)*cos(a + b)", "cos(b)"),
+        (
+            "l1*l2*(sin(a)*sin(a + b) + cos(a)*cos(a + b)) + J",
+            "l1*l2*cos(b) + J",
+        ),
+        ("sin(a + b)^2 + cos(a + b)^2", "1"),
+        ("sin(2*a) - 2*sin(a)*cos(a)", "0"),
+        // cos 2a = 1 − 2 sin²a = 2 cos²a − 1: one canonical form for both.
+        ("1 - 2*sin(a)^2", "2*cos(a)^2 - 1"),
+        ("cos(2*a)", "2*cos(a)^2 - 1"),
+        ("cos(a - b)", "cos(a)*cos(b) + sin(a)*sin(b)"),
+        ("sin(a)^3", "sin(a) - sin(a)*cos(a)^2"),
+        // Without trigonometry: unchanged.
+        ("x^2 + 2*x*y", "x^2 + 2*x*y"),
+    ];
+    for (input, expected) in cases {
+        let e = parse(&mut cas, input);
+        let got = cas.reduce_trig(e).unwrap();
+        let want = parse(&mut cas, expected);
+        assert_eq!(
+            got,
+            want,
+            "reduce_trig({input}) = {}, expected {expected}",
+            cas.print(got)
+        );
+    }
+}
+
 #[test]
 fn exact_trigonometry() {
     let r2 = "sqrt(2)/2";

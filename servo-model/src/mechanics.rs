@@ -37,6 +37,23 @@ pub(crate) struct EquationsOfMotion {
 /// The kinetic energy is not quadratic in the velocities: its Hessian depends on them.
 pub(crate) struct NotQuadratic;
 
+/// The largest expression (DAG nodes) [`smaller_trig`] tries to rewrite: the canonical form
+/// multiplies sums out, which for a large expression costs more than it can save.
+const TRIG_REDUCTION_MAX_NODES: usize = 4000;
+
+/// `e` or its trigonometric canonical form ([`Cas::reduce_trig`]), whichever has fewer
+/// nodes (`e` on a tie, or where the rewrite fails).
+fn smaller_trig(cas: &mut Cas, e: ExprId) -> ExprId {
+    let size = cas.topological_order(&[e]).len();
+    if size > TRIG_REDUCTION_MAX_NODES {
+        return e;
+    }
+    match cas.reduce_trig(e) {
+        Ok(r) if cas.topological_order(&[r]).len() < size => r,
+        _ => e,
+    }
+}
+
 /// M, q and B by Lagrange's equations.
 pub(crate) fn lagrange(cas: &mut Cas, l: &Lagrangian) -> Result<EquationsOfMotion, NotQuadratic> {
     let n = l.coordinates.len();
@@ -46,17 +63,23 @@ pub(crate) fn lagrange(cas: &mut Cas, l: &Lagrangian) -> Result<EquationsOfMotio
     let mut quadratic = true;
     let velocity_set: HashSet<Symbol> = l.velocities.iter().copied().collect();
     let no_inputs: HashMap<Symbol, ExprId> = l.inputs.iter().map(|u| (*u, zero)).collect();
+    // The energies in the trigonometric canonical form where it is smaller (a link's
+    // ½m(ẋ² + ẏ²) with x, y sums of l·cos, l·sin collapses to the hand derivation's terms
+    // in cos of the relative angles), so M, q and everything derived from them stay small.
+    let kinetic = smaller_trig(cas, l.kinetic);
+    let potential = smaller_trig(cas, l.potential);
     for i in 0..n {
-        let dt_dv = cas.diff(l.kinetic, l.velocities[i]);
+        let dt_dv = cas.diff(kinetic, l.velocities[i]);
         for (j, vj) in l.velocities.iter().enumerate() {
             let mij = cas.diff(dt_dv, *vj);
             if cas.depends_on_any(mij, &velocity_set) {
                 quadratic = false;
             }
             let mij = cas.simplify(mij);
+            let mij = smaller_trig(cas, mij);
             mass.set(i, j, mij);
         }
-        let mut terms = vec![cas.diff(l.kinetic, l.coordinates[i])];
+        let mut terms = vec![cas.diff(kinetic, l.coordinates[i])];
         for j in 0..n {
             let g = cas.diff(dt_dv, l.coordinates[j]);
             let vj = cas.sym_expr(l.velocities[j]);
@@ -65,13 +88,14 @@ pub(crate) fn lagrange(cas: &mut Cas, l: &Lagrangian) -> Result<EquationsOfMotio
         }
         let dtt = cas.diff(dt_dv, l.time);
         terms.push(cas.neg(dtt));
-        let dv = cas.diff(l.potential, l.coordinates[i]);
+        let dv = cas.diff(potential, l.coordinates[i]);
         terms.push(cas.neg(dv));
         let dd = cas.diff(l.dissipation, l.velocities[i]);
         terms.push(cas.neg(dd));
         terms.push(cas.substitute(l.generalized[i], &no_inputs));
         let qi = cas.add(&terms);
-        forces.push(cas.simplify(qi));
+        let qi = cas.simplify(qi);
+        forces.push(smaller_trig(cas, qi));
     }
     if !quadratic {
         return Err(NotQuadratic);

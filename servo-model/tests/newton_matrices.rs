@@ -576,3 +576,43 @@ fn mass_on_car_original_by_hand() {
         );
     }
 }
+
+/// The two-link arm of `models/passive_arm.servo`, written with bodies: its mass matrix as a
+/// person reads it. By hand (lc = l/2): M₁₁ = m₁l₁²/4 + m₂(l₁² + l₂²/4 + l₁l₂ cos b) + J₁ + J₂,
+/// M₁₂ = M₂₁ = m₂(l₂²/4 + l₁l₂/2 cos b) + J₂, M₂₂ = m₂l₂²/4 + J₂: `cos(b)`, not products of
+/// sines and cosines of a and a + b.
+#[test]
+fn snapshot_passive_arm_mass_matrix() {
+    let model = model_file("passive_arm", &[]);
+    let m = model.mass_matrix();
+    let mut text = String::new();
+    for i in 0..m.rows() {
+        for j in 0..m.cols() {
+            text.push_str(&format!(
+                "M[{}][{}] = {}\n",
+                i + 1,
+                j + 1,
+                model.cas().print(m.get(i, j))
+            ));
+        }
+    }
+    let mut settings = insta::Settings::clone_current();
+    settings.set_description(
+        "Passive arm (bodies): M₁₁ = m1 l1²/4 + m2 (l1² + l2²/4 + l1 l2 cos b) + J1 + J2, \
+         M₁₂ = m2 (l2²/4 + l1 l2/2 cos b) + J2, M₂₂ = m2 l2²/4 + J2 (hand derivation, lc = l/2).",
+    );
+    settings.set_omit_expression(true);
+    settings.bind(|| insta::assert_snapshot!("passive_arm_mass_matrix", text));
+}
+
+#[test]
+fn snapshot_passive_arm_original() {
+    snapshot(
+        &model_file("passive_arm", &[]),
+        FormulationKind::Original,
+        "passive_arm_original",
+        "Passive arm (bodies), original form: the equations of motion carry M with cos(b) (see \
+         passive_arm_mass_matrix), the Coriolis terms in sin(b), gravity in cos(a), cos(a + b) \
+         expanded, the spring k b and damper d der(b) on joint 2, and z − z_d.",
+    );
+}
