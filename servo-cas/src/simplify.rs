@@ -324,3 +324,51 @@ impl Cas {
         }
     }
 }
+
+impl Cas {
+    /// A sum whose terms all have the same denominator written as one fraction, `a/d + b/d →
+    /// (a + b)/d`, the numerators collected; anything else is returned unchanged.
+    pub fn over_common_denominator(&mut self, e: ExprId) -> ExprId {
+        let Node::Add(terms) = self.node(e).clone() else {
+            return e;
+        };
+        let mut denominator: Option<ExprId> = None;
+        let mut numerators = Vec::with_capacity(terms.len());
+        for t in terms.iter() {
+            let factors: Vec<ExprId> = match self.node(*t) {
+                Node::Mul(fs) => fs.to_vec(),
+                _ => vec![*t],
+            };
+            let (mut numer, mut denom) = (Vec::new(), Vec::new());
+            for f in factors {
+                match self.node(f).clone() {
+                    Node::Pow(b, x)
+                        if self
+                            .as_number(x)
+                            .is_some_and(num_traits::Signed::is_negative) =>
+                    {
+                        let positive = self.neg(x);
+                        denom.push(self.pow(b, positive));
+                    }
+                    _ => numer.push(f),
+                }
+            }
+            let d = self.mul(&denom);
+            match denominator {
+                None => denominator = Some(d),
+                Some(previous) if previous == d => {}
+                Some(_) => return e,
+            }
+            numerators.push(self.mul(&numer));
+        }
+        let Some(d) = denominator else {
+            return e;
+        };
+        if d == self.one() {
+            return e;
+        }
+        let n = self.add(&numerators);
+        let inverse = self.powi(d, -1);
+        self.mul2(n, inverse)
+    }
+}

@@ -152,6 +152,27 @@ fn trigonometric_canonical_form() {
 }
 
 #[test]
+fn sums_over_one_denominator() {
+    let mut cas = Cas::new();
+    for (input, expected) in [
+        // By hand: (−280 + 200 cos b + 140)/d.
+        (
+            "-280/(100*cos(b)^2 - 189) + (200*cos(b) + 140)/(100*cos(b)^2 - 189)",
+            "(200*cos(b) - 140)/(100*cos(b)^2 - 189)",
+        ),
+        ("a/(x*y) + b/(x*y)", "(a + b)/(x*y)"),
+        // Different denominators, or none: unchanged.
+        ("a/x + b/y", "a/x + b/y"),
+        ("a + b", "a + b"),
+    ] {
+        let e = parse(&mut cas, input);
+        let got = cas.over_common_denominator(e);
+        let want = parse(&mut cas, expected);
+        assert_eq!(got, want, "{input}: {}", cas.print(got));
+    }
+}
+
+#[test]
 fn exact_trigonometry() {
     let r2 = "sqrt(2)/2";
     let r3 = "sqrt(3)/2";

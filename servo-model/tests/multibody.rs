@@ -167,6 +167,17 @@ fn a_spatial_body_turns_with_the_angular_velocity_in_body_axes() {
 /// the static balance of joint 2, m₂ lc₂ g cos(a + b) + k b = 0 with b = −2a, is solved by
 /// Newton here. With B = (1, 0) and C = (2, 1) the zeros are the roots of
 /// det [[M₀ s² + D s + K, −B], [C, 0]] = −[(M₂₁ − 2M₂₂) s² − 2d s + (K₂₁ − 2K₂₂)].
+/// P = H M⁻¹ B of the arm at the defaults, by hand: H = (l1 + l2, l2) = (2, 1), B = (1, 0),
+/// M₁₁ = 1.7 + cos b, M₁₂ = 0.35 + cos(b)/2, M₂₂ = 0.35, det M = 0.4725 − cos²(b)/4, so
+/// P = (2M₂₂ − M₁₂)/det M = (0.35 − cos(b)/2)/(0.4725 − cos²(b)/4) = (200 cos b − 140)/(100
+/// cos²b − 189): one fraction in cos(b), as printed.
+#[test]
+fn the_arms_coupling_prints_like_a_hand_derivation() {
+    let a = servo_model::analyze(&file_model("passive_arm.servo")).unwrap();
+    let p = a.model.cas().print(a.p.get(0, 0));
+    assert_eq!(p, "(200*cos(b) - 140)/(100*cos(b)^2 - 189)");
+}
+
 #[test]
 fn the_arms_zeros_are_those_of_the_textbook_linearization() {
     let m = file_model("passive_arm.servo");

@@ -90,7 +90,19 @@ pub fn coupling_matrix(model: &Model, cas: &mut Cas) -> Result<Matrix, AnalysisE
     let b = model.input_matrix().clone();
     let x = constrained_solve(model, cas, &cg, &b, None)?;
     let p = cas.mat_mul(&h, &x)?;
-    Ok(cas.mat_simplify(&p))
+    let mut p = cas.mat_simplify(&p);
+    // Entries that are sums over one denominator (H M⁻¹ B of a 2×2 M: adj(M)/det M) as one
+    // fraction, as a hand derivation writes them, where that is smaller.
+    for i in 0..p.rows() {
+        for j in 0..p.cols() {
+            let e = p.get(i, j);
+            let one = cas.over_common_denominator(e);
+            if cas.topological_order(&[one]).len() < cas.topological_order(&[e]).len() {
+                p.set(i, j, one);
+            }
+        }
+    }
+    Ok(p)
 }
 
 /// The realization of a coupling of generic rank `rank` for `outputs` outputs.
