@@ -5,8 +5,9 @@
 //! - `tests/ui.rs`: the trybuild compile-fail suite of `servo_model!`, for what only rustc can
 //!   show: the stand-ins that keep a broken model's uses quiet (`tests/ui/cascade/`), the file
 //!   form's argument errors (`tests/ui/file/`), several models and mistakes in one invocation
-//!   (`tests/ui/multiple/`), and a few DSL errors as rustc renders their spans
-//!   (`tests/ui/spans/`), each with the expected compiler output in `<case>.stderr`.
+//!   (`tests/ui/multiple/`), and DSL errors as rustc renders their spans (`tests/ui/spans/`:
+//!   a few classic ones, and every class of points, bodies, gravity, `der(expr)` and the
+//!   unreached output), each with the expected compiler output in `<case>.stderr`.
 //!   Regenerate with `TRYBUILD=overwrite cargo test -p tests --test ui` and read every changed
 //!   `.stderr`. Model files loaded with `file = "..."` live next to their case
 //!   (`tests/ui/file/*.servo`) and are mirrored into trybuild's generated crate, whose

@@ -1,0 +1,11 @@
+fn main() {}
+
+servo_derive::servo_model! {
+    model M {
+        coordinates { x }
+        inputs { F }
+        kinetic_energy = der(der(x))^2 / 2;
+        generalized_forces { x = F }
+        outputs { z = x }
+    }
+}
