@@ -40,7 +40,9 @@
 //! projected, substituted), 0 → 2 m in 15 s, s = 2 (f = 32 and 64 only in `--release`
 //! builds); the crane (`crane.servo`, nonlinear with a geometric constraint: original and
 //! substituted), the load (0, −4) → (1, −3) m in 6 s, s = 6, from the hanging rope
-//! (`servo_seed::experiments::crane`). Each through the generated type and through the tape;
+//! (`servo_seed::experiments::crane`); the two-link arm with a passive spring joint, written
+//! with bodies, its driven joint as the output (`docs/examples/passive_arm_joint.servo`,
+//! projected), 0.3 → 1.3 rad in 2 s, s = 4. Each through the generated type and through the tape;
 //! the mass-on-car's original
 //! form also by hand (`/hand`, cos α computed once; `/hand_cos`, cos α on every call like the
 //! generated code), on the same `Integrator`.
@@ -70,6 +72,8 @@ use servo_seed::experiments::crane;
 // Sizes beyond the library's defaults (f = 2), from the same files (relative to the models
 // crate).
 servo_derive::servo_model!(file = "chain.servo", const f = 4, name = ChainF4);
+// The two-link arm (bodies, nonlinear) with its driven joint as the output (minimum phase).
+servo_derive::servo_model!(file = "../docs/examples/passive_arm_joint.servo");
 servo_derive::servo_model!(file = "chain_collocated.servo", const f = 4, name = ChainCollocatedF4);
 servo_derive::servo_model!(file = "chain_collocated.servo", const f = 8, name = ChainCollocatedF8);
 servo_derive::servo_model!(file = "chain_collocated.servo", const f = 16, name = ChainCollocatedF16);
@@ -96,6 +100,7 @@ fn source(file: &str) -> &'static str {
         "chain.servo" => include_str!("../chain.servo"),
         "chain_collocated.servo" => include_str!("../chain_collocated.servo"),
         "crane.servo" => include_str!("../crane.servo"),
+        "passive_arm_joint.servo" => include_str!("../../docs/examples/passive_arm_joint.servo"),
         _ => panic!("no source for {file}"),
     }
 }
@@ -1024,6 +1029,28 @@ fn groups() -> Vec<Group> {
         });
         out.push(g);
     }
+    // The two-link arm with a passive spring joint (written with bodies), its driven joint
+    // 0.3 → 1.3 rad in 2 s (s = 4), projected: nonlinear, its Jacobians evaluated and
+    // factored at every iteration.
+    let arm = vec![smoothstep(0.3, 1.3, 2.0, 4)];
+    let p = PassiveArmJoint::default();
+    let t = move || {
+        tape(
+            "passive_arm_joint.servo",
+            &[],
+            &[],
+            FormulationKind::Projected,
+        )
+    };
+    let mut g = group_with("arm/projected", p.projected(), arm.clone(), None, t);
+    g.extra.push(Box::new(FixedCase::<
+        _,
+        { PassiveArmJointProjected::N },
+        { PassiveArmJointProjected::KNOWN },
+    >::new(
+        "arm/projected/fixed", p.projected(), arm, None
+    )));
+    out.push(g);
     out
 }
 
