@@ -9,6 +9,7 @@ mod codegen;
 mod forward;
 mod paper;
 mod plot;
+mod reference;
 mod simulate;
 mod solve;
 

@@ -1,19 +1,18 @@
 //! `servo solve FILE --traj z=smoothstep(z0,z1,t0,tf,s) ... --dt 0.01`: the inverse model by
 //! a fixed-step integrator on the run-time tape, written as DESIGN.md's CSV.
 
-use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use servo_model::report;
 use servo_model::{Compiled, FormulationKind, Model};
 use servo_runtime::{
-    Dae, Method, NewtonOptions, PreparedSmoothstep, Schedule, Smoothstep, SolveError, Trajectory,
-    reference_signals,
+    Dae, Method, NewtonOptions, Schedule, SolveError, Trajectory, reference_signals,
 };
 
 use crate::Failure;
 use crate::checks::{ConstraintMonitor, TrackingCheck, time};
+use crate::reference::{self, Reference};
 
 /// Arguments of `servo solve`.
 #[derive(clap::Args)]
@@ -23,8 +22,9 @@ pub struct Args {
     /// Which model of the file.
     #[arg(long)]
     model: Option<String>,
-    /// A reference per output: `z=smoothstep(z0,z1,t0,tf,s)`.
-    #[arg(long = "traj", value_name = "OUTPUT=smoothstep(z0,z1,t0,tf,s)")]
+    /// A reference per output: `z=smoothstep(z0,z1,t0,tf,s)`, or any expression in t
+    /// (`z=0.2*sin(2*pi*t)`, sums of smoothsteps).
+    #[arg(long = "traj", value_name = "OUTPUT=REFERENCE")]
     trajectories: Vec<String>,
     /// The step size.
     #[arg(long)]
@@ -114,17 +114,30 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             .into());
         }
     }
-    let trajectories = parse_trajectories(&model, &args.trajectories)?;
-    let t0 = trajectories
+    let specs = reference::parse_specs(&model, &args.trajectories)?;
+    // Compiled once here for their errors and their smoothsteps (which bound the run), and
+    // again below with the derivatives the formulation reads.
+    let probes = specs
+        .iter()
+        .map(|s| reference::compile(s, 0))
+        .collect::<Result<Vec<Reference>, String>>()?;
+    let smoothsteps: Vec<_> = probes.iter().flat_map(Reference::smoothsteps).collect();
+    // DESIGN.md: the earliest t0 of the smoothsteps, or 0; the end at the latest tf.
+    let t0 = smoothsteps
         .iter()
         .map(|t| t.t0)
-        .fold(f64::INFINITY, f64::min);
-    let t_end = args.t_end.unwrap_or_else(|| {
-        trajectories
-            .iter()
-            .map(|t| t.tf)
-            .fold(f64::NEG_INFINITY, f64::max)
-    });
+        .reduce(f64::min)
+        .unwrap_or(0.0);
+    let t_end = match (
+        args.t_end,
+        smoothsteps.iter().map(|t| t.tf).reduce(f64::max),
+    ) {
+        (Some(t), _) => t,
+        (None, Some(tf)) => tf,
+        (None, None) => {
+            return Err("error: the references contain no smoothstep, so nothing ends the run: give `--t-end T`".to_owned().into());
+        }
+    };
     if t_end.is_nan() || t_end <= t0 {
         return Err(format!("error: `--t-end {t_end}` is not after the start time {t0}").into());
     }
@@ -169,13 +182,15 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     };
     // The input is continuous only if s ≥ r (DESIGN.md, "Trajectories").
     if let Some(r) = relative_degree {
-        for ((o, tr), ri) in model.outputs().iter().zip(&trajectories).zip(&r) {
-            if tr.s < *ri {
-                eprintln!(
-                    "warning: the trajectory of `{}` has s = {} below the relative degree {ri}: the computed input will not be continuous",
-                    o.name, tr.s
-                );
+        for (((o, tr), ri), spec) in model.outputs().iter().zip(&probes).zip(&r).zip(&specs) {
+            match tr.smoothness() {
+                Some(s) if s < *ri => eprintln!(
+                    "warning: the trajectory of `{}` has s = {s} below the relative degree {ri}: the computed input will not be continuous",
+                    o.name
+                ),
+                _ => {}
             }
+            warn_moving_start(&o.name, spec, *ri, t0)?;
         }
     }
     let compiled = servo_model::compile(&model, kind).map_err(|e| format!("error: {e}"))?;
@@ -192,6 +207,12 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         ..Schedule::until(method, t0, t_end, args.dt).with_options(options)
     };
     let orders = &compiled.reference_orders;
+    let trajectories = specs
+        .iter()
+        .zip(orders)
+        .map(|(s, d)| reference::compile(s, *d))
+        .collect::<Result<Vec<Reference>, String>>()?;
+    check_finite(&specs, &trajectories, orders, &schedule)?;
     let n = dae.dimension();
     let mut k = vec![0.0; dae.known_len()];
     let mut newton_matrix = vec![0.0; n * n];
@@ -218,16 +239,14 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         .map(|d| d.initial.iter().map(|&u| usize::from(u)).collect())
         .unwrap_or_default();
     let mut switches_said = 0usize;
-    // Evaluated at every step (and row): the polynomials' constants computed once.
-    let prepared: Vec<PreparedSmoothstep> = trajectories.iter().map(Smoothstep::prepare).collect();
     let solved = servo_runtime::integrate(
         dae,
         &schedule,
-        |t, out| reference_signals(&prepared, orders, t, out),
+        |t, out| reference_signals(&trajectories, orders, t, out),
         |integrator, stats| {
             // Rows at t0 + i·dt exactly (the integrator's clock sums the steps).
             let t = schedule.time(integrator.steps());
-            reference_signals(&prepared, orders, t, &mut k);
+            reference_signals(&trajectories, orders, t, &mut k);
             let (iterations, residual, kappa) = match stats {
                 None => (0, 0.0, args.condition.then_some(f64::NAN)),
                 Some(stats) => {
@@ -469,64 +488,61 @@ fn finish(args: &Args, csv: &str) -> Result<(), String> {
     }
 }
 
-/// One smoothstep per output, in the model's output order.
-fn parse_trajectories(model: &Model, specs: &[String]) -> Result<Vec<Smoothstep>, String> {
-    let mut by_name: HashMap<String, Smoothstep> = HashMap::new();
-    for spec in specs {
-        let (name, rest) = spec.split_once('=').ok_or_else(|| {
-            format!("error: `--traj {spec}`: expected OUTPUT=smoothstep(z0,z1,t0,tf,s)")
-        })?;
-        let name = name.trim();
-        if !model.outputs().iter().any(|o| o.name == name) {
-            let names: Vec<&str> = model.outputs().iter().map(|o| o.name.as_str()).collect();
-            return Err(format!(
-                "error: `--traj {spec}`: model `{}` has no output `{name}` (its outputs: {})",
-                model.name(),
-                names.join(", ")
-            ));
-        }
-        let rest = rest.trim();
-        let inner = rest
-            .strip_prefix("smoothstep(")
-            .and_then(|r| r.strip_suffix(')'))
-            .ok_or_else(|| format!("error: `--traj {spec}`: expected smoothstep(z0,z1,t0,tf,s)"))?;
-        let parts: Vec<&str> = inner.split(',').map(str::trim).collect();
-        if parts.len() != 5 {
-            return Err(format!(
-                "error: `--traj {spec}`: smoothstep takes 5 arguments (z0, z1, t0, tf, s), found {}",
-                parts.len()
-            ));
-        }
-        let mut v = [0.0; 4];
-        for (slot, text) in v.iter_mut().zip(&parts[..4]) {
-            *slot = servo_model::constant_number(text)
-                .map_err(|e| format!("error: `--traj {spec}`: `{text}`: {e}"))?;
-        }
-        let s: usize = parts[4].parse().map_err(|_| {
-            format!(
-                "error: `--traj {spec}`: s = `{}` must be a non-negative integer",
-                parts[4]
-            )
-        })?;
-        let tr = Smoothstep::new(v[0], v[1], v[2], v[3], s)
-            .map_err(|e| format!("error: `--traj {spec}`: {e}"))?;
-        if by_name.insert(name.to_owned(), tr).is_some() {
-            return Err(format!("error: two trajectories for the output `{name}`"));
-        }
+/// The consistent initial values are the static equilibrium at z_d(t0) (seed Sect. 3.3), which
+/// fits a reference at rest at t0 only: say so when one of ż_d … z_d^(r−1) is not zero there
+/// (the positions and velocities the servo-constraints fix), since the first steps then carry
+/// the mismatch.
+fn warn_moving_start(
+    output: &str,
+    spec: &reference::Spec,
+    r: usize,
+    t0: f64,
+) -> Result<(), String> {
+    if r < 2 {
+        return Ok(());
     }
-    let mut out = Vec::new();
-    for o in model.outputs() {
-        match by_name.remove(&o.name) {
-            Some(t) => out.push(t),
-            None => {
+    let probe = reference::compile(spec, r - 1)?;
+    let mut d = vec![0.0; r];
+    probe.derivatives(t0, &mut d);
+    if let Some(j) = (1..r).find(|&j| d[j] != 0.0 && d[j].is_finite()) {
+        eprintln!(
+            "warning: the reference of `{output}` is moving at t = {} (its derivative of order {j} is {:e}), but the solve starts from the static equilibrium: that start is not consistent with it, and the first steps carry the mismatch (start the reference at rest, e.g. by a smoothstep factor)",
+            time(t0),
+            d[j]
+        );
+    }
+    Ok(())
+}
+
+/// Every reference and the derivatives the formulation reads are finite at every time of the
+/// grid: a reference that is not (`1/t` from t = 0, `ln(t - 1)`) is refused before anything
+/// is integrated or written.
+fn check_finite(
+    specs: &[reference::Spec],
+    trajectories: &[Reference],
+    orders: &[usize],
+    schedule: &Schedule,
+) -> Result<(), String> {
+    for ((spec, tr), d) in specs.iter().zip(trajectories).zip(orders) {
+        let mut out = vec![0.0; d + 1];
+        for i in 0..=schedule.steps {
+            let t = schedule.time(i);
+            tr.derivatives(t, &mut out);
+            if let Some(j) = out.iter().position(|v| !v.is_finite()) {
+                let what = if j == 0 {
+                    "its value".to_owned()
+                } else {
+                    format!("its derivative of order {j}")
+                };
                 return Err(format!(
-                    "error: no trajectory for the output `{}`: add `--traj {}=smoothstep(z0,z1,t0,tf,s)`",
-                    o.name, o.name
+                    "error: `--traj {}`: {what} is not finite at t = {}",
+                    spec.spec,
+                    time(t)
                 ));
             }
         }
     }
-    Ok(out)
+    Ok(())
 }
 
 /// The CSV columns of DESIGN.md, read from a solution row through the compiled formulation.
@@ -590,7 +606,7 @@ fn number(v: f64) -> String {
 fn verify(
     model: &Model,
     table: &crate::simulate::Csv,
-    trajectories: &[Smoothstep],
+    trajectories: &[Reference],
     mut check: TrackingCheck,
 ) -> Result<Option<String>, String> {
     let (sim, error) = crate::forward::simulate_table(
@@ -655,7 +671,7 @@ fn plot_solution(
     path: &std::path::Path,
     model: &Model,
     table: &crate::simulate::Csv,
-    trajectories: &[Smoothstep],
+    trajectories: &[Reference],
 ) -> Result<(), String> {
     use crate::plot::Panel;
     let t = table.column("t").unwrap_or(0);

@@ -139,7 +139,7 @@ fn failures_are_clear_and_keep_the_rows() {
                 "--dt",
                 "0.01",
             ],
-            "expected smoothstep",
+            "unknown function `step`",
         ),
         (
             vec![

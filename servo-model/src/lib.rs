@@ -28,6 +28,7 @@ pub mod front;
 pub mod mechanics;
 pub mod model;
 pub mod pipeline;
+pub mod reference;
 pub mod report;
 
 pub use analysis::{Analysis, AnalysisError, Warning, analyze, relative_degree};
@@ -38,5 +39,6 @@ pub use front::parser::{parse_expression, parse_models, parse_source};
 pub use front::{LOWERING_WORK_LIMIT, compile_source, constant_number, lower};
 pub use model::{Form, Model, Output, Parameter, ParameterError};
 pub use pipeline::{Artifacts, PipelineError, artifacts, codegen_source, compile, emit, tape};
+pub use reference::{ExpressionReference, ReferenceError};
 pub use report::text_report;
 pub use servo_runtime::Realization;

@@ -194,7 +194,9 @@ pub fn parse_expression(src: &str) -> Result<Expr, Diagnostics> {
         Ok(ts) => ts,
         Err(e) => {
             let mut d = Diagnostics::default();
-            d.push(e.span(), format!("cannot tokenize `{src}`: {e}"));
+            let why = unbalanced_delimiter(src)
+                .unwrap_or_else(|| format!("{e} (a malformed literal or an unbalanced delimiter)"));
+            d.push(e.span(), format!("cannot tokenize `{src}`: {why}"));
             return Err(d);
         }
     };

@@ -1,0 +1,136 @@
+//! `--traj OUTPUT=REFERENCE` (DESIGN.md, "Trajectories"): a smoothstep, or any expression in
+//! `t` with smoothsteps as functions of t, compiled with exact derivatives up to the order
+//! the formulation reads.
+
+use std::collections::HashMap;
+
+use servo_model::{ExpressionReference, Model};
+use servo_runtime::{PreparedSmoothstep, Smoothstep, Trajectory};
+
+/// One output's reference.
+#[derive(Debug)]
+pub enum Reference {
+    /// `smoothstep(z0,z1,t0,tf,s)` alone: evaluated directly (boxed: its tables are large).
+    Smoothstep(Box<PreparedSmoothstep>),
+    /// Any other expression in t.
+    Expression(Box<ExpressionReference>),
+}
+
+impl Reference {
+    /// The smoothsteps it contains.
+    pub fn smoothsteps(&self) -> Vec<Smoothstep> {
+        match self {
+            Reference::Smoothstep(p) => vec![*p.smoothstep()],
+            Reference::Expression(e) => e.smoothsteps().to_vec(),
+        }
+    }
+
+    /// The smallest s of its smoothsteps (`None`: none, the expression is smooth).
+    pub fn smoothness(&self) -> Option<usize> {
+        self.smoothsteps().iter().map(|s| s.s).min()
+    }
+}
+
+impl Trajectory for Reference {
+    fn derivatives(&self, t: f64, out: &mut [f64]) {
+        match self {
+            Reference::Smoothstep(p) => p.derivatives(t, out),
+            Reference::Expression(e) => e.derivatives(t, out),
+        }
+    }
+}
+
+/// A `--traj` argument split and checked against the model's outputs.
+pub struct Spec {
+    /// The argument as given, for messages.
+    pub spec: String,
+    /// The right side.
+    pub text: String,
+}
+
+/// One spec per output, in the model's output order.
+pub fn parse_specs(model: &Model, specs: &[String]) -> Result<Vec<Spec>, String> {
+    let mut by_name: HashMap<String, Spec> = HashMap::new();
+    for spec in specs {
+        let (name, rest) = spec.split_once('=').ok_or_else(|| {
+            format!("error: `--traj {spec}`: expected OUTPUT=REFERENCE, e.g. z=smoothstep(z0,z1,t0,tf,s) or z=0.2*sin(2*pi*t)")
+        })?;
+        let name = name.trim();
+        if !model.outputs().iter().any(|o| o.name == name) {
+            let names: Vec<&str> = model.outputs().iter().map(|o| o.name.as_str()).collect();
+            return Err(format!(
+                "error: `--traj {spec}`: model `{}` has no output `{name}` (its outputs: {})",
+                model.name(),
+                names.join(", ")
+            ));
+        }
+        let parsed = Spec {
+            spec: spec.clone(),
+            text: rest.trim().to_owned(),
+        };
+        if by_name.insert(name.to_owned(), parsed).is_some() {
+            return Err(format!("error: two trajectories for the output `{name}`"));
+        }
+    }
+    let mut out = Vec::new();
+    for o in model.outputs() {
+        match by_name.remove(&o.name) {
+            Some(s) => out.push(s),
+            None => {
+                return Err(format!(
+                    "error: no trajectory for the output `{}`: add `--traj {}=smoothstep(z0,z1,t0,tf,s)` (or any expression in t)",
+                    o.name, o.name
+                ));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The reference of `spec` with its derivatives up to `order`. A lone
+/// `smoothstep(z0,z1,t0,tf,s)` is evaluated directly (the same values the expression would
+/// give, without the program around them).
+pub fn compile(spec: &Spec, order: usize) -> Result<Reference, String> {
+    let wrap = |e: String| format!("error: `--traj {}`: {e}", spec.spec);
+    if let Some(step) = lone_smoothstep(&spec.text).map_err(wrap)? {
+        return Ok(Reference::Smoothstep(Box::new(step.prepare())));
+    }
+    ExpressionReference::compile(&spec.text, order)
+        .map(|e| Reference::Expression(Box::new(e)))
+        .map_err(|e| wrap(e.to_string()))
+}
+
+/// `smoothstep(a, b, c, d, s)` with constant arguments and nothing around it, if that is
+/// what `text` is.
+fn lone_smoothstep(text: &str) -> Result<Option<Smoothstep>, String> {
+    let Some(inner) = text
+        .strip_prefix("smoothstep(")
+        .and_then(|r| r.strip_suffix(')'))
+    else {
+        return Ok(None);
+    };
+    if inner.contains(['(', ')']) {
+        return Ok(None);
+    }
+    let parts: Vec<&str> = inner.split(',').map(str::trim).collect();
+    if parts.len() != 5 {
+        return Err(format!(
+            "smoothstep takes 5 arguments (z0, z1, t0, tf, s), found {}",
+            parts.len()
+        ));
+    }
+    let mut v = [0.0; 4];
+    for (slot, text) in v.iter_mut().zip(&parts[..4]) {
+        match servo_model::constant_number(text) {
+            Ok(x) => *slot = x,
+            // Not a constant (e.g. `t`): the expression compiler says why.
+            Err(_) => return Ok(None),
+        }
+    }
+    let s: usize = parts[4]
+        .parse()
+        .map_err(|_| format!("s = `{}` must be a non-negative integer", parts[4]))?;
+    Smoothstep::new(v[0], v[1], v[2], v[3], s)
+        .map(Some)
+        .map_err(|e| e.to_string())
+}
