@@ -14,3 +14,21 @@ fn chain_original_residual_matches_hand_derivation() {
     assert_eq!(r[4], 0.5 - 0.125);
     assert_eq!(Chain::ANALYSIS.dae_index, 5);
 }
+
+/// Every unknown's index as a constant of the generated type (issue 19), named as written,
+/// `der_x` for a velocity and `x_1` for an indexed element: the names are those of
+/// `UNKNOWNS` at those indices.
+#[test]
+fn unknowns_have_named_indices() {
+    use models::{ChainOriginal, CraneOriginal, MassOnCarOriginal};
+    assert_eq!(MassOnCarOriginal::UNKNOWNS[MassOnCarOriginal::F], "F");
+    assert_eq!(MassOnCarOriginal::UNKNOWNS[MassOnCarOriginal::x1], "x1");
+    assert_eq!(
+        MassOnCarOriginal::UNKNOWNS[MassOnCarOriginal::der_s1],
+        "der(s1)"
+    );
+    assert_eq!(ChainOriginal::UNKNOWNS[ChainOriginal::x_2], "x[2]");
+    assert_eq!(ChainOriginal::UNKNOWNS[ChainOriginal::der_x_1], "der(x[1])");
+    assert_eq!(CraneOriginal::UNKNOWNS[CraneOriginal::lambda1], "lambda1");
+    assert_eq!(CraneOriginal::UNKNOWNS[CraneOriginal::F2], "F2");
+}

@@ -369,6 +369,7 @@ fn formulation_type(
     let indices = &c.unknown_indices;
     let nindices = indices.len();
     let (dummy_consts, dummy_fn) = dummy_tokens(c.dummy_derivatives.as_ref());
+    let index_consts = unknown_index_consts(&c.unknowns);
     let orders = &c.reference_orders;
     let constant = c.constant_jacobian;
     let (ndw, ndwdot) = (c.dw_pattern.len(), c.dwdot_pattern.len());
@@ -421,6 +422,7 @@ fn formulation_type(
             pub const DIFFERENTIAL: [bool; #n] = [#(#differential),*];
             /// Per unknown, its index as a DAE variable (empty: structurally singular).
             pub const UNKNOWN_INDICES: [u8; #nindices] = [#(#indices),*];
+            #index_consts
             #dummy_consts
             /// Per output, the highest reference derivative in the known signals.
             pub const REFERENCE_ORDERS: &'static [usize] = &[#(#orders),*];
@@ -495,6 +497,71 @@ fn formulation_type(
         }
     };
     (item, constructor(c, &ty, &ctor))
+}
+
+/// The items of a formulation type besides the per-unknown constants: an unknown whose
+/// constant would take one of these names gets none.
+const GENERATED_ITEMS: [&str; 22] = [
+    "N",
+    "KNOWN",
+    "UNKNOWNS",
+    "KNOWN_NAMES",
+    "DIFFERENTIAL",
+    "UNKNOWN_INDICES",
+    "REFERENCE_ORDERS",
+    "SPARSITY_DW",
+    "SPARSITY_DWDOT",
+    "JACOBIAN_IS_CONSTANT",
+    "ANALYSIS",
+    "DUMMY_CANDIDATES",
+    "HIDDEN_ROWS",
+    "DUMMY_SLOTS",
+    "DUMMY_INITIAL",
+    "new",
+    "set_params",
+    "params",
+    "eval_invariants",
+    "eval_residual",
+    "eval_jacobians",
+    "eval_jacobian_values",
+];
+
+/// `pub const F: usize = 4;` per unknown, so a host reads `w[MassOnCarOriginal::F]` instead of
+/// searching `UNKNOWNS`: the name as written for coordinates, multipliers, states and inputs,
+/// `der_x1` for `der(x1)`, `x_1` for `x[1]`, `der_x_1` for `der(x[1])`. Names that would
+/// collide (with a generated item or with each other) get no constant.
+fn unknown_index_consts(unknowns: &[String]) -> TokenStream {
+    let mangle = |name: &str| -> String {
+        let inner = name
+            .strip_prefix("der(")
+            .and_then(|r| r.strip_suffix(')'))
+            .map(|r| format!("der_{r}"))
+            .unwrap_or_else(|| name.to_owned());
+        inner.replace('[', "_").replace(']', "")
+    };
+    let names: Vec<String> = unknowns.iter().map(|u| mangle(u)).collect();
+    let mut items = Vec::new();
+    for (i, name) in names.iter().enumerate() {
+        let valid = name
+            .chars()
+            .next()
+            .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+            && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+            && !crate::front::is_rust_keyword(name);
+        let unique = names.iter().filter(|n| *n == name).count() == 1
+            && !GENERATED_ITEMS.contains(&name.as_str());
+        if !(valid && unique) {
+            continue;
+        }
+        let ident = proc_macro2::Ident::new(name, proc_macro2::Span::call_site());
+        let doc = format!("The index of `{}` in w.", unknowns[i]);
+        items.push(quote! {
+            #[doc = #doc]
+            #[allow(non_upper_case_globals)]
+            pub const #ident: usize = #i;
+        });
+    }
+    quote! { #(#items)* }
 }
 
 /// The constants and the `Dae::dummy_derivatives` method of a form with dummy derivatives
