@@ -32,3 +32,16 @@ fn unknowns_have_named_indices() {
     assert_eq!(CraneOriginal::UNKNOWNS[CraneOriginal::lambda1], "lambda1");
     assert_eq!(CraneOriginal::UNKNOWNS[CraneOriginal::F2], "F2");
 }
+
+/// The Rust side of the smoothness check: the mass-on-car's output has relative degree 4
+/// (seed Sect. 4.1), so a smoothstep with s = 3 gives a discontinuous input and s = 4 does not.
+#[test]
+fn the_analysis_says_when_a_reference_is_not_smooth_enough() {
+    use models::MassOnCar;
+    let a = MassOnCar::ANALYSIS;
+    assert_eq!(a.relative_degree, Some(&[4usize][..]));
+    let e = a.check_smoothness(0, 3).unwrap_err();
+    assert_eq!((e.smoothness, e.relative_degree), (3, 4));
+    assert!(e.to_string().contains("will not be continuous"));
+    assert!(a.check_smoothness(0, 4).is_ok());
+}

@@ -25,7 +25,7 @@ pub mod sampled;
 pub mod tape;
 pub mod trajectory;
 
-pub use analysis::{ModelAnalysis, Realization};
+pub use analysis::{ModelAnalysis, NotSmoothEnough, Realization};
 #[cfg(feature = "std")]
 pub use dae::OwnedDummyDerivatives;
 pub use dae::{Dae, DummyDerivatives, FormulationKind, Sparsity};
