@@ -7,7 +7,7 @@
 
 use std::collections::{HashMap, HashSet};
 
-use servo_cas::{Cas, ExprId, Matrix, Symbol};
+use servo_cas::{Cas, ExprId, Func, Matrix, Node, Symbol};
 
 use crate::model::Model;
 
@@ -42,10 +42,20 @@ pub(crate) struct NotQuadratic;
 const TRIG_REDUCTION_MAX_NODES: usize = 4000;
 
 /// `e` or its trigonometric canonical form ([`Cas::reduce_trig`]), whichever has fewer
-/// nodes (`e` on a tie, or where the rewrite fails).
-fn smaller_trig(cas: &mut Cas, e: ExprId) -> ExprId {
-    let size = cas.topological_order(&[e]).len();
+/// nodes (`e` on a tie, or where the rewrite fails). Only for sines and cosines of the
+/// coordinates (DESIGN.md: angle sums of coordinates): functions of parameters alone are
+/// constants of the model, computed once, and stay as written.
+fn smaller_trig(cas: &mut Cas, e: ExprId, coordinates: &HashSet<Symbol>) -> ExprId {
+    let order = cas.topological_order(&[e]);
+    let size = order.len();
     if size > TRIG_REDUCTION_MAX_NODES {
+        return e;
+    }
+    let of_coordinates = order.iter().any(|n| match cas.node(*n) {
+        Node::Func(Func::Sin | Func::Cos, x) => cas.depends_on_any(*x, coordinates),
+        _ => false,
+    });
+    if !of_coordinates {
         return e;
     }
     match cas.reduce_trig(e) {
@@ -66,8 +76,9 @@ pub(crate) fn lagrange(cas: &mut Cas, l: &Lagrangian) -> Result<EquationsOfMotio
     // The energies in the trigonometric canonical form where it is smaller (a link's
     // ½m(ẋ² + ẏ²) with x, y sums of l·cos, l·sin collapses to the hand derivation's terms
     // in cos of the relative angles), so M, q and everything derived from them stay small.
-    let kinetic = smaller_trig(cas, l.kinetic);
-    let potential = smaller_trig(cas, l.potential);
+    let coordinate_set: HashSet<Symbol> = l.coordinates.iter().copied().collect();
+    let kinetic = smaller_trig(cas, l.kinetic, &coordinate_set);
+    let potential = smaller_trig(cas, l.potential, &coordinate_set);
     for i in 0..n {
         let dt_dv = cas.diff(kinetic, l.velocities[i]);
         for (j, vj) in l.velocities.iter().enumerate() {
@@ -76,7 +87,7 @@ pub(crate) fn lagrange(cas: &mut Cas, l: &Lagrangian) -> Result<EquationsOfMotio
                 quadratic = false;
             }
             let mij = cas.simplify(mij);
-            let mij = smaller_trig(cas, mij);
+            let mij = smaller_trig(cas, mij, &coordinate_set);
             mass.set(i, j, mij);
         }
         let mut terms = vec![cas.diff(kinetic, l.coordinates[i])];
@@ -95,7 +106,7 @@ pub(crate) fn lagrange(cas: &mut Cas, l: &Lagrangian) -> Result<EquationsOfMotio
         terms.push(cas.substitute(l.generalized[i], &no_inputs));
         let qi = cas.add(&terms);
         let qi = cas.simplify(qi);
-        forces.push(smaller_trig(cas, qi));
+        forces.push(smaller_trig(cas, qi, &coordinate_set));
     }
     if !quadratic {
         return Err(NotQuadratic);
