@@ -25,9 +25,13 @@ impl Reference {
         }
     }
 
-    /// The smallest s of its smoothsteps (`None`: none, the expression is smooth).
+    /// How many derivatives are continuous everywhere (`None`: all, the expression is
+    /// analytic): a smoothstep's s, an expression's smallest s, 0 with a kink (`abs`).
     pub fn smoothness(&self) -> Option<usize> {
-        self.smoothsteps().iter().map(|s| s.s).min()
+        match self {
+            Reference::Smoothstep(p) => Some(p.smoothstep().s),
+            Reference::Expression(e) => e.smoothness(),
+        }
     }
 }
 

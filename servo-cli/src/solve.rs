@@ -183,9 +183,13 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     // The input is continuous only if s ≥ r (DESIGN.md, "Trajectories").
     if let Some(r) = relative_degree {
         for (((o, tr), ri), spec) in model.outputs().iter().zip(&probes).zip(&r).zip(&specs) {
-            match tr.smoothness() {
-                Some(s) if s < *ri => eprintln!(
+            match (tr.smoothness(), tr) {
+                (Some(s), Reference::Smoothstep(_)) if s < *ri => eprintln!(
                     "warning: the trajectory of `{}` has s = {s} below the relative degree {ri}: the computed input will not be continuous",
+                    o.name
+                ),
+                (Some(s), Reference::Expression(_)) if s < *ri => eprintln!(
+                    "warning: the trajectory of `{}` has continuous derivatives only up to order {s} (its smoothsteps' s, 0 at a kink of `abs`), below the relative degree {ri}: the computed input will not be continuous",
                     o.name
                 ),
                 _ => {}

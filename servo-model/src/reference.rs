@@ -44,6 +44,9 @@ pub struct ExpressionReference {
     smoothsteps: Vec<Smoothstep>,
     prepared: Vec<PreparedSmoothstep>,
     order: usize,
+    /// Whether it takes `abs` of something that varies in time (a kink where it changes
+    /// sign: no derivative is continuous there).
+    kinked: bool,
     /// Inputs, temporaries and smoothstep jets of one evaluation.
     scratch: RefCell<Scratch>,
 }
@@ -84,6 +87,7 @@ impl ExpressionReference {
             smoothsteps: Vec::new(),
             jets: Vec::new(),
             order,
+            kinked: false,
             diags: Diagnostics::default(),
         };
         let value = lowering.expr(&ast);
@@ -91,7 +95,10 @@ impl ExpressionReference {
             return Err(fail(lowering.diags));
         };
         let Lowering {
-            smoothsteps, jets, ..
+            smoothsteps,
+            jets,
+            kinked,
+            ..
         } = lowering;
         // z_d, ż_d, …: each the total derivative of the one before.
         let mut derivatives = vec![value];
@@ -126,6 +133,7 @@ impl ExpressionReference {
             prepared: smoothsteps.iter().map(Smoothstep::prepare).collect(),
             smoothsteps,
             order,
+            kinked,
             scratch: RefCell::new(scratch),
         })
     }
@@ -143,6 +151,16 @@ impl ExpressionReference {
     /// The smoothsteps it contains, in the order written (their t0 and tf bound the run).
     pub fn smoothsteps(&self) -> &[Smoothstep] {
         &self.smoothsteps
+    }
+
+    /// How many derivatives are continuous everywhere: the smallest s of its smoothsteps,
+    /// 0 where it takes `abs` of something that varies (a kink), `None` when every part is
+    /// analytic. (Other functions are smooth where they are defined.)
+    pub fn smoothness(&self) -> Option<usize> {
+        if self.kinked {
+            return Some(0);
+        }
+        self.smoothsteps.iter().map(|s| s.s).min()
     }
 }
 
@@ -175,6 +193,8 @@ struct Lowering<'c> {
     /// Per smoothstep, the symbols of its value and derivatives 0 … order + 1.
     jets: Vec<Vec<Symbol>>,
     order: usize,
+    /// An `abs` of something that varies was lowered.
+    kinked: bool,
     diags: Diagnostics,
 }
 
@@ -226,6 +246,9 @@ impl Lowering<'_> {
                     return None;
                 }
                 let x = self.expr(&args[0])?;
+                if name == "abs" && !self.cas.free_symbols(x).is_empty() {
+                    self.kinked = true;
+                }
                 Some(apply(self.cas, f, x))
             }
         }

@@ -106,3 +106,14 @@ fn bad_references_are_clear_errors() {
         );
     }
 }
+
+/// The continuity a reference has: a smoothstep's s (the smallest of several), none for an
+/// analytic expression, 0 with a kink.
+#[test]
+fn smoothness_is_that_of_the_roughest_part() {
+    let s = |text: &str| ExpressionReference::compile(text, 1).unwrap().smoothness();
+    assert_eq!(s("smoothstep(0,1,0,2,4) + smoothstep(0,-1,5,7,2)"), Some(2));
+    assert_eq!(s("0.2*sin(2*pi*t)"), None);
+    assert_eq!(s("abs(t - 1)"), Some(0));
+    assert_eq!(s("abs(-2) * t"), None);
+}
