@@ -104,3 +104,37 @@ fn thousand_fixed_size_steps_allocate_nothing() {
         "the crane is nonlinear: {iterations} iterations"
     );
 }
+
+/// A reference that arrives sample by sample: each sample pushed through the state-variable
+/// filter, its z_d, ż_d, z̈_d driving the projected mass-on-car on FixedEuler; nothing
+/// allocates.
+#[test]
+fn an_online_reference_through_the_filter_allocates_nothing() {
+    use models::{MassOnCar, MassOnCarProjected};
+    use servo_runtime::{FixedEuler, StateVariableFilter};
+    let dt = 0.01;
+    // The projected form reads z_d up to its second derivative; the filter gives r = 4.
+    let mut filter = StateVariableFilter::new(4, 5.0 * dt, dt, 0.0, 0.5).unwrap();
+    let mut euler = FixedEuler::<_, { MassOnCarProjected::N }, { MassOnCarProjected::KNOWN }>::new(
+        MassOnCar::default().projected(),
+        Method::ImplicitEuler,
+        NewtonOptions::default(),
+        0.0,
+        [0.5, 0.0, 0.0, 0.0, 0.0],
+    )
+    .unwrap();
+    let sample = |t: f64| 0.5 + 0.25 * (1.0 - (-t).exp());
+    let mut derivatives = [0.0; 5];
+    COUNTED.with(|c| c.set(true));
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    for i in 1..=1000 {
+        filter.push(sample(i as f64 * dt)).unwrap();
+        filter.derivatives(&mut derivatives);
+        let k = [derivatives[0], derivatives[1], derivatives[2]];
+        euler.step(dt, &k).unwrap();
+    }
+    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    COUNTED.with(|c| c.set(false));
+    assert_eq!(after - before, 0, "allocations during 1000 filtered steps");
+    assert!(euler.state()[MassOnCarProjected::F].is_finite());
+}

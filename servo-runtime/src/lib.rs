@@ -13,6 +13,7 @@
 pub mod analysis;
 pub mod dae;
 pub mod dummies;
+pub mod filter;
 pub mod fixed;
 pub mod integrator;
 pub mod linalg;
@@ -29,6 +30,7 @@ pub use analysis::{ModelAnalysis, NotSmoothEnough, Realization};
 #[cfg(feature = "std")]
 pub use dae::OwnedDummyDerivatives;
 pub use dae::{Dae, DummyDerivatives, FormulationKind, Sparsity};
+pub use filter::{FilterError, StateVariableFilter};
 pub use fixed::FixedEuler;
 pub use integrator::{
     Buffers, Integrator, Method, NewtonOptions, SolveError, StepStats, consistent_initial_values,
