@@ -3,37 +3,11 @@
 //! spherical pendulum (a spatial point under gravity), and of a spatial body turned by
 //! rotz(a)·rotx(b) (ω in body axes by hand).
 
-use std::collections::HashMap;
+#[path = "support/evaluate.rs"]
+mod evaluate;
 
-use servo_model::{Model, compile_source};
-
-/// The model of `models/FILE`.
-fn file_model(file: &str) -> Model {
-    let path = format!("{}/../models/{file}", env!("CARGO_MANIFEST_DIR"));
-    model(&std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}")))
-}
-
-fn model(src: &str) -> Model {
-    compile_source(src, &HashMap::new())
-        .unwrap_or_else(|d| panic!("{}", d.render("model", src)))
-        .remove(0)
-}
-
-/// The model's CAS values at a point: parameters at their defaults, then `values` by name.
-fn point(m: &Model, values: &[(&str, f64)]) -> HashMap<servo_cas::Symbol, f64> {
-    let mut at: HashMap<servo_cas::Symbol, f64> = m
-        .parameters()
-        .iter()
-        .zip(m.parameter_numbers())
-        .map(|(p, v)| (p.symbol, v))
-        .collect();
-    for s in m.coordinates().iter().chain(m.velocities()).copied() {
-        if let Some((_, v)) = values.iter().find(|(n, _)| *n == m.name_of(s)) {
-            at.insert(s, *v);
-        }
-    }
-    at
-}
+use evaluate::{file_model, model, point};
+use servo_model::Model;
 
 /// M and f (M v̇ = f + B u at u = 0) at a point, against the expected values.
 fn check(m: &Model, values: &[(&str, f64)], mass: &[Vec<f64>], forces: &[f64]) {

@@ -2,38 +2,10 @@
 //! mass matrix and forces of a cart with a pendulum link whose velocities are written as `der`
 //! of its centre's position, and a damper on a support that moves in time.
 
-use std::collections::HashMap;
+#[path = "support/evaluate.rs"]
+mod evaluate;
 
-use servo_model::{Model, compile_source};
-
-fn model(src: &str) -> Model {
-    compile_source(src, &HashMap::new())
-        .unwrap_or_else(|d| panic!("{}", d.render("model", src)))
-        .remove(0)
-}
-
-/// The model's CAS values at a point: parameters at their defaults, then `values` by name
-/// (coordinates, velocities `der(x)`, `t`).
-fn point(m: &Model, values: &[(&str, f64)]) -> HashMap<servo_cas::Symbol, f64> {
-    let mut at: HashMap<servo_cas::Symbol, f64> = m
-        .parameters()
-        .iter()
-        .zip(m.parameter_numbers())
-        .map(|(p, v)| (p.symbol, v))
-        .collect();
-    let symbols = m
-        .coordinates()
-        .iter()
-        .chain(m.velocities())
-        .copied()
-        .chain([m.time()]);
-    for s in symbols {
-        if let Some((_, v)) = values.iter().find(|(n, _)| *n == m.name_of(s)) {
-            at.insert(s, *v);
-        }
-    }
-    at
-}
+use evaluate::{model, point};
 
 /// T = (mc + m)/2 ẋ² + m l/2 cos(a) ẋ ȧ + (m l²/8 + J/2) ȧ², V = −m g l/2 cos(a), by hand
 /// from the centre (x + l/2 sin a, −l/2 cos a). Lagrange's equations give
