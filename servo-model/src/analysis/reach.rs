@@ -13,7 +13,7 @@
 
 use std::collections::{HashMap, HashSet};
 
-use servo_cas::{Cas, ExprId, Symbol};
+use servo_cas::{ExprId, Symbol};
 
 use crate::model::Model;
 
@@ -57,13 +57,12 @@ pub(crate) fn unreached_output(model: &Model) -> Option<usize> {
         let (ra, rb) = (root(block, a), root(block, b));
         block[ra] = rb;
     }
+    // A valid model's M is n×n and its B n×m.
     let m = model.mass_matrix();
-    if m.rows() == n && m.cols() == n {
-        for i in 0..n {
-            for j in 0..n {
-                if i != j && !is_zero(cas, m.get(i, j)) {
-                    join(&mut block, i, j);
-                }
+    for i in 0..n {
+        for j in 0..n {
+            if i != j && !cas.is_zero_literal(m.get(i, j)) {
+                join(&mut block, i, j);
             }
         }
     }
@@ -83,19 +82,11 @@ pub(crate) fn unreached_output(model: &Model) -> Option<usize> {
     let mut driven: HashSet<usize> = HashSet::new();
     let b = model.input_matrix();
     for i in 0..n {
-        let mut row: Vec<ExprId> = Vec::new();
-        if m.rows() == n {
-            row.extend((0..n).map(|j| m.get(i, j)));
-        }
+        let mut row: Vec<ExprId> = (0..n).map(|j| m.get(i, j)).collect();
         if let Some(f) = model.forces().get(i) {
             row.push(*f);
         }
-        let mut input = false;
-        if b.rows() == n {
-            for k in 0..b.cols() {
-                input |= !is_zero(cas, b.get(i, k));
-            }
-        }
+        let mut input = (0..b.cols()).any(|k| !cas.is_zero_literal(b.get(i, k)));
         let targets: Vec<usize> = (0..n).filter(|&j| blocks[j] == blocks[i]).collect();
         for e in row {
             let (sources, has_input) = nodes_in(e);
@@ -131,8 +122,4 @@ pub(crate) fn unreached_output(model: &Model) -> Option<usize> {
         .outputs()
         .iter()
         .position(|o| !nodes_in(o.expr).0.iter().any(|x| reached.contains(x)))
-}
-
-fn is_zero(cas: &Cas, e: ExprId) -> bool {
-    cas.is_zero_literal(e)
 }

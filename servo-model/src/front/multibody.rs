@@ -146,7 +146,7 @@ impl Lowerer<'_> {
         dimension: &mut Option<Dimension>,
     ) -> Option<(ExprId, ExprId, Vec<ExprId>)> {
         let kind = if is_body { "body" } else { "point" };
-        let allowed: &[&str] = if is_body { &BODY_FIELDS } else { &POINT_FIELDS };
+        let allowed: &[&'static str] = if is_body { &BODY_FIELDS } else { &POINT_FIELDS };
         let fields = self.fields(e, kind, allowed)?;
         let need = |this: &mut Self, key: &str, what: &str| -> Option<&Field> {
             let f = fields.get(key).copied();
@@ -204,17 +204,9 @@ impl Lowerer<'_> {
                 let inertia = self.scalar(inertia_field, &validate::ELEMENT_CONSTANT)?;
                 let angle = self.scalar(angle_field, &validate::ELEMENT_MOTION)?;
                 moves |= self.depends_on_a_coordinate(angle);
-                if self
-                    .cx
-                    .cas
-                    .free_symbols(angle)
-                    .iter()
-                    .any(|s| self.is_varying(*s))
-                {
-                    let w = self.total_derivative_of_motion(angle, angle_field.value.span())?;
-                    let w2 = self.square(w);
-                    kinetic.push(self.cx.cas.mul(&[half, inertia, w2]));
-                }
+                let w = self.total_derivative_of_motion(angle, angle_field.value.span())?;
+                let w2 = self.square(w);
+                kinetic.push(self.cx.cas.mul(&[half, inertia, w2]));
             } else {
                 if let Some(a) = fields.get("angle") {
                     self.cx.error(a.key.span(), format!("`angle` is for planar bodies (position `(x, y)`); the spatial body `{}` turns by `rotation = rotz(..) * roty(..) * rotx(..)`", e.name));
@@ -257,7 +249,7 @@ impl Lowerer<'_> {
         &mut self,
         e: &'f Element,
         kind: &str,
-        allowed: &[&str],
+        allowed: &[&'static str],
     ) -> Option<HashMap<&'static str, &'f Field>> {
         let mut out: HashMap<&'static str, &'f Field> = HashMap::new();
         let mut ok = true;
@@ -277,11 +269,6 @@ impl Lowerer<'_> {
                 ok = false;
                 continue;
             };
-            let known: &'static str = BODY_FIELDS
-                .iter()
-                .copied()
-                .find(|k| *k == known)
-                .unwrap_or("mass");
             if out.insert(known, f).is_some() {
                 self.cx.error(
                     f.key.span(),
@@ -457,17 +444,7 @@ impl Lowerer<'_> {
         let mut rdot = [[zero; 3]; 3];
         for i in 0..3 {
             for j in 0..3 {
-                rdot[i][j] = if self
-                    .cx
-                    .cas
-                    .free_symbols(r[i][j])
-                    .iter()
-                    .any(|s| self.is_varying(*s))
-                {
-                    self.total_derivative_of_motion(r[i][j], span)?
-                } else {
-                    zero
-                };
+                rdot[i][j] = self.total_derivative_of_motion(r[i][j], span)?;
             }
         }
         let mut rt = [[zero; 3]; 3];
