@@ -95,46 +95,10 @@ pub fn parse_specs(model: &Model, specs: &[String]) -> Result<Vec<Spec>, String>
 /// `smoothstep(z0,z1,t0,tf,s)` is evaluated directly (the same values the expression would
 /// give, without the program around them).
 pub fn compile(spec: &Spec, order: usize) -> Result<Reference, String> {
-    let wrap = |e: String| format!("error: `--traj {}`: {e}", spec.spec);
-    if let Some(step) = lone_smoothstep(&spec.text).map_err(wrap)? {
-        return Ok(Reference::Smoothstep(Box::new(step.prepare())));
-    }
-    ExpressionReference::compile(&spec.text, order)
-        .map(|e| Reference::Expression(Box::new(e)))
-        .map_err(|e| wrap(e.to_string()))
-}
-
-/// `smoothstep(a, b, c, d, s)` with constant arguments and nothing around it, if that is
-/// what `text` is.
-fn lone_smoothstep(text: &str) -> Result<Option<Smoothstep>, String> {
-    let Some(inner) = text
-        .strip_prefix("smoothstep(")
-        .and_then(|r| r.strip_suffix(')'))
-    else {
-        return Ok(None);
-    };
-    if inner.contains(['(', ')']) {
-        return Ok(None);
-    }
-    let parts: Vec<&str> = inner.split(',').map(str::trim).collect();
-    if parts.len() != 5 {
-        return Err(format!(
-            "smoothstep takes 5 arguments (z0, z1, t0, tf, s), found {}",
-            parts.len()
-        ));
-    }
-    let mut v = [0.0; 4];
-    for (slot, text) in v.iter_mut().zip(&parts[..4]) {
-        match servo_model::constant_number(text) {
-            Ok(x) => *slot = x,
-            // Not a constant (e.g. `t`): the expression compiler says why.
-            Err(_) => return Ok(None),
-        }
-    }
-    let s: usize = parts[4]
-        .parse()
-        .map_err(|_| format!("s = `{}` must be a non-negative integer", parts[4]))?;
-    Smoothstep::new(v[0], v[1], v[2], v[3], s)
-        .map(Some)
-        .map_err(|e| e.to_string())
+    let e = ExpressionReference::compile(&spec.text, order)
+        .map_err(|e| format!("error: `--traj {}`: {e}", spec.spec))?;
+    Ok(match e.as_smoothstep() {
+        Some(step) => Reference::Smoothstep(Box::new(step.prepare())),
+        None => Reference::Expression(Box::new(e)),
+    })
 }

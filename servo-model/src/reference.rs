@@ -47,6 +47,8 @@ pub struct ExpressionReference {
     /// Whether it takes `abs` of something that varies in time (a kink where it changes
     /// sign: no derivative is continuous there).
     kinked: bool,
+    /// Whether it is one smoothstep and nothing else.
+    lone: bool,
     /// Inputs, temporaries and smoothstep jets of one evaluation.
     scratch: RefCell<Scratch>,
 }
@@ -100,6 +102,7 @@ impl ExpressionReference {
             kinked,
             ..
         } = lowering;
+        let lone = jets.len() == 1 && value == cas.sym_expr(jets[0][0]);
         // z_d, ż_d, …: each the total derivative of the one before.
         let mut derivatives = vec![value];
         for _ in 0..order {
@@ -134,6 +137,7 @@ impl ExpressionReference {
             smoothsteps,
             order,
             kinked,
+            lone,
             scratch: RefCell::new(scratch),
         })
     }
@@ -151,6 +155,16 @@ impl ExpressionReference {
     /// The smoothsteps it contains, in the order written (their t0 and tf bound the run).
     pub fn smoothsteps(&self) -> &[Smoothstep] {
         &self.smoothsteps
+    }
+
+    /// The smoothstep, if the expression is one smoothstep and nothing else (a host can then
+    /// evaluate it directly: the same values, without the program).
+    pub fn as_smoothstep(&self) -> Option<&Smoothstep> {
+        if self.lone {
+            self.smoothsteps.first()
+        } else {
+            None
+        }
     }
 
     /// How many derivatives are continuous everywhere: the smallest s of its smoothsteps,

@@ -117,3 +117,32 @@ fn smoothness_is_that_of_the_roughest_part() {
     assert_eq!(s("abs(t - 1)"), Some(0));
     assert_eq!(s("abs(-2) * t"), None);
 }
+
+/// A lone smoothstep is recognised as one (a host evaluates it directly), with the arguments
+/// as written; anything around it makes an expression.
+#[test]
+fn a_lone_smoothstep_is_recognised() {
+    let r = ExpressionReference::compile("smoothstep(0.5, 2.5, 0, 10, 4)", 4).unwrap();
+    assert_eq!(
+        r.as_smoothstep(),
+        Some(&Smoothstep::new(0.5, 2.5, 0.0, 10.0, 4).unwrap())
+    );
+    let r = ExpressionReference::compile("smoothstep(0, pi/2, 0, 1, 1)", 1).unwrap();
+    assert_eq!(
+        r.as_smoothstep().map(|s| s.z1),
+        Some(std::f64::consts::FRAC_PI_2)
+    );
+    for text in [
+        "2*smoothstep(0,1,0,1,4)",
+        "smoothstep(0,1,0,1,4) + smoothstep(0,1,2,3,4)",
+        "t",
+    ] {
+        assert_eq!(
+            ExpressionReference::compile(text, 1)
+                .unwrap()
+                .as_smoothstep(),
+            None,
+            "{text}"
+        );
+    }
+}
