@@ -138,3 +138,52 @@ fn an_online_reference_through_the_filter_allocates_nothing() {
     assert_eq!(after - before, 0, "allocations during 1000 filtered steps");
     assert!(euler.state()[MassOnCarProjected::F].is_finite());
 }
+
+/// A consistent start for a moving reference on the stack: the static equilibrium, the
+/// extended form's `moving_start`, the transfer to the projected form; nothing allocates.
+#[test]
+fn a_moving_start_allocates_nothing() {
+    use models::{MassOnCar, MassOnCarIndex1, MassOnCarProjected};
+    use servo_runtime::{
+        Dae, at_rest, consistent_initial_values, moving_start, reference_signals, transfer_state,
+    };
+    const N: usize = MassOnCarIndex1::N;
+    const K: usize = MassOnCarIndex1::KNOWN;
+    let mut real = [0.0; Buffers::real_len(N, K)];
+    let mut pivots = [0usize; Buffers::pivots_len(N)];
+    let mut extended = MassOnCar::default().extended().unwrap();
+    let projected = MassOnCar::default().projected();
+    let sine = Sine(0.2, 2.0 * core::f64::consts::PI);
+    let (mut k0, mut rest) = ([0.0; K], [0.0; K]);
+    let (mut w, mut w0) = ([0.0; N], [0.0; MassOnCarProjected::N]);
+    let options = NewtonOptions::default();
+    COUNTED.with(|c| c.set(true));
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    reference_signals(&[sine], MassOnCarIndex1::REFERENCE_ORDERS, 0.0, &mut k0);
+    rest.copy_from_slice(&k0);
+    at_rest(extended.reference_orders(), &mut rest);
+    let mut buffers = Buffers {
+        real: &mut real,
+        pivots: &mut pivots,
+    };
+    consistent_initial_values(&mut extended, 0.0, &rest, &mut w, &mut buffers, options).unwrap();
+    let iterations = moving_start(&mut extended, 0.0, &k0, &mut w, &mut buffers, options).unwrap();
+    transfer_state(&extended, &w, &projected, &mut w0).unwrap();
+    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    COUNTED.with(|c| c.set(false));
+    assert_eq!(after - before, 0, "allocations during the start");
+    assert!(iterations > 0, "the reference moves: the start moved");
+}
+
+/// z_d = a sin(ωt).
+struct Sine(f64, f64);
+
+impl Trajectory for Sine {
+    fn derivatives(&self, t: f64, out: &mut [f64]) {
+        for (j, o) in out.iter_mut().enumerate() {
+            *o = self.0
+                * self.1.powi(j as i32)
+                * (self.1 * t + j as f64 * core::f64::consts::FRAC_PI_2).sin();
+        }
+    }
+}

@@ -6,8 +6,10 @@ use std::path::PathBuf;
 
 use servo_model::report;
 use servo_model::{Compiled, FormulationKind, Model};
+use servo_runtime::tape::TapeDae;
 use servo_runtime::{
-    Dae, Method, NewtonOptions, Schedule, SolveError, Trajectory, reference_signals,
+    Dae, Integrator, Method, NewtonOptions, Schedule, SolveError, StepStats, Trajectory,
+    reference_signals,
 };
 
 use crate::Failure;
@@ -181,8 +183,8 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         }
     };
     // The input is continuous only if s ≥ r (DESIGN.md, "Trajectories").
-    if let Some(r) = relative_degree {
-        for (((o, tr), ri), spec) in model.outputs().iter().zip(&probes).zip(&r).zip(&specs) {
+    if let Some(r) = &relative_degree {
+        for ((o, tr), ri) in model.outputs().iter().zip(&probes).zip(r) {
             match (tr.smoothness(), tr) {
                 (Some(s), Reference::Smoothstep(_)) if s < *ri => eprintln!(
                     "warning: the trajectory of `{}` has s = {s} below the relative degree {ri}: the computed input will not be continuous",
@@ -194,7 +196,6 @@ pub fn run(args: &Args) -> Result<(), Failure> {
                 ),
                 _ => {}
             }
-            warn_moving_start(&o.name, spec, *ri, t0)?;
         }
     }
     let compiled = servo_model::compile(&model, kind).map_err(|e| format!("error: {e}"))?;
@@ -217,6 +218,14 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         .map(|(s, d)| reference::compile(s, *d))
         .collect::<Result<Vec<Reference>, String>>()?;
     check_finite(&specs, &trajectories, orders, &schedule)?;
+    let start = moving_start(
+        &model,
+        kind,
+        &dae,
+        &specs,
+        relative_degree.as_deref(),
+        &schedule,
+    )?;
     let n = dae.dimension();
     let mut k = vec![0.0; dae.known_len()];
     let mut newton_matrix = vec![0.0; n * n];
@@ -243,57 +252,57 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         .map(|d| d.initial.iter().map(|&u| usize::from(u)).collect())
         .unwrap_or_default();
     let mut switches_said = 0usize;
-    let solved = servo_runtime::integrate(
-        dae,
-        &schedule,
-        |t, out| reference_signals(&trajectories, orders, t, out),
-        |integrator, stats| {
-            // Rows at t0 + i·dt exactly (the integrator's clock sums the steps).
-            let t = schedule.time(integrator.steps());
-            reference_signals(&trajectories, orders, t, &mut k);
-            let (iterations, residual, kappa) = match stats {
-                None => (0, 0.0, args.condition.then_some(f64::NAN)),
-                Some(stats) => {
-                    if stats.residual_norm > newton_worst || stats.residual_norm.is_nan() {
-                        (newton_worst, newton_at) = (stats.residual_norm, t);
-                    }
-                    most_iterations = most_iterations.max(stats.iterations);
-                    let now = integrator.dummy_pick();
-                    if stats.dummy_switch && !pick.is_empty() && now != pick.as_slice() {
-                        switches_said += 1;
-                        if switches_said <= MAX_SWITCH_NOTES {
-                            eprintln!(
-                                "note: t = {}: dummy derivatives switched: {}",
-                                time(t),
-                                switched(&compiled.unknowns, &pick, now)
-                            );
-                        } else if switches_said == MAX_SWITCH_NOTES + 1 {
-                            eprintln!(
-                                "note: further switches of the dummy derivatives are counted in the summary"
-                            );
-                        }
-                    }
-                    pick.clear();
-                    pick.extend_from_slice(now);
-                    let kappa = args.condition.then(|| {
-                        if integrator.newton_matrix(&mut newton_matrix) {
-                            condition_number(&newton_matrix, n)
-                        } else {
-                            f64::NAN
-                        }
-                    });
-                    (stats.iterations, stats.residual_norm, kappa)
+    let known = |t: f64, out: &mut [f64]| reference_signals(&trajectories, orders, t, out);
+    let visit = |integrator: &Integrator<'_, TapeDae>, stats: Option<&StepStats>| {
+        // Rows at t0 + i·dt exactly (the integrator's clock sums the steps).
+        let t = schedule.time(integrator.steps());
+        reference_signals(&trajectories, orders, t, &mut k);
+        let (iterations, residual, kappa) = match stats {
+            None => (0, 0.0, args.condition.then_some(f64::NAN)),
+            Some(stats) => {
+                if stats.residual_norm > newton_worst || stats.residual_norm.is_nan() {
+                    (newton_worst, newton_at) = (stats.residual_norm, t);
                 }
-            };
-            let variables = compiled.eval_variables(t, integrator.state(), &k);
-            for (zi, &at) in z_d.iter_mut().zip(&z_d_at) {
-                *zi = k[at];
+                most_iterations = most_iterations.max(stats.iterations);
+                let now = integrator.dummy_pick();
+                if stats.dummy_switch && !pick.is_empty() && now != pick.as_slice() {
+                    switches_said += 1;
+                    if switches_said <= MAX_SWITCH_NOTES {
+                        eprintln!(
+                            "note: t = {}: dummy derivatives switched: {}",
+                            time(t),
+                            switched(&compiled.unknowns, &pick, now)
+                        );
+                    } else if switches_said == MAX_SWITCH_NOTES + 1 {
+                        eprintln!(
+                            "note: further switches of the dummy derivatives are counted in the summary"
+                        );
+                    }
+                }
+                pick.clear();
+                pick.extend_from_slice(now);
+                let kappa = args.condition.then(|| {
+                    if integrator.newton_matrix(&mut newton_matrix) {
+                        condition_number(&newton_matrix, n)
+                    } else {
+                        f64::NAN
+                    }
+                });
+                (stats.iterations, stats.residual_norm, kappa)
             }
-            monitor.record(t, &variables, &z_d);
-            table.row(&mut csv, t, &variables, iterations, residual, kappa);
-            rows += 1;
-        },
-    );
+        };
+        let variables = compiled.eval_variables(t, integrator.state(), &k);
+        for (zi, &at) in z_d.iter_mut().zip(&z_d_at) {
+            *zi = k[at];
+        }
+        monitor.record(t, &variables, &z_d);
+        table.row(&mut csv, t, &variables, iterations, residual, kappa);
+        rows += 1;
+    };
+    let solved = match &start {
+        Some(w0) => servo_runtime::integrate_from_state(dae, &schedule, w0, known, visit),
+        None => servo_runtime::integrate(dae, &schedule, known, visit),
+    };
     if let Err(e) = solved {
         finish(args, &csv)?;
         return Err(failed_step(&e, &schedule, rows).into());
@@ -492,30 +501,83 @@ fn finish(args: &Args, csv: &str) -> Result<(), String> {
     }
 }
 
-/// The consistent initial values are the static equilibrium at z_d(t0) (seed Sect. 3.3), which
-/// fits a reference at rest at t0 only: say so when one of ż_d … z_d^(r−1) is not zero there
-/// (the positions and velocities the servo-constraints fix), since the first steps then carry
-/// the mismatch.
-fn warn_moving_start(
-    output: &str,
-    spec: &reference::Spec,
-    r: usize,
-    t0: f64,
-) -> Result<(), String> {
-    if r < 2 {
-        return Ok(());
+/// The consistent start for a reference that is moving at t0 (DESIGN.md, "Trajectories"):
+/// `None` when every derivative of every reference up to the relative degree is zero at t0
+/// (the static equilibrium the integration finds is then consistent), else the state of
+/// `dae` from the extended form's hidden constraints (`servo_runtime::start`), through the
+/// extended form at the same parameters. Where the extended form does not apply, a warning
+/// says that the static start does not fit the reference; where no consistent state meets
+/// the reference's derivatives, an error says why.
+fn moving_start(
+    model: &Model,
+    kind: FormulationKind,
+    dae: &TapeDae,
+    specs: &[reference::Spec],
+    relative_degree: Option<&[usize]>,
+    schedule: &Schedule,
+) -> Result<Option<Vec<f64>>, String> {
+    // The reference derivatives a consistent state reads: up to r (the input's level), or
+    // generously where r is unknown (the extended form reads what it needs).
+    let orders: Vec<usize> = match relative_degree {
+        Some(r) => r.to_vec(),
+        None => vec![2 * model.coordinates().len() + model.states().len(); specs.len()],
+    };
+    let mut moving = None;
+    for ((spec, o), &r) in specs.iter().zip(model.outputs()).zip(&orders) {
+        let probe = reference::compile(spec, r)?;
+        let mut d = vec![0.0; r + 1];
+        probe.derivatives(schedule.t0, &mut d);
+        if let Some(j) = (1..=r).find(|&j| d[j] != 0.0) {
+            moving.get_or_insert((o.name.clone(), j, d[j]));
+        }
     }
-    let probe = reference::compile(spec, r - 1)?;
-    let mut d = vec![0.0; r];
-    probe.derivatives(t0, &mut d);
-    if let Some(j) = (1..r).find(|&j| d[j] != 0.0 && d[j].is_finite()) {
-        eprintln!(
-            "warning: the reference of `{output}` is moving at t = {} (its derivative of order {j} is {:e}), but the solve starts from the static equilibrium: that start is not consistent with it, and the first steps carry the mismatch (start the reference at rest, e.g. by a smoothstep factor)",
-            time(t0),
-            d[j]
-        );
+    let Some((output, j, value)) = moving else {
+        return Ok(None);
+    };
+    let at = time(schedule.t0);
+    let moving_at = format!(
+        "the reference of `{output}` is moving at t = {at} (its derivative of order {j} is {value:e})"
+    );
+    let mut extended = match servo_model::compile(model, FormulationKind::Extended) {
+        Ok(c) => servo_model::backend::tape::build(&c),
+        Err(e) => {
+            eprintln!(
+                "warning: {moving_at}, but its consistent start needs the extended form, which does not apply ({e}): the solve starts from the static equilibrium, and the first steps carry the mismatch (start the reference at rest, e.g. by a smoothstep factor)"
+            );
+            return Ok(None);
+        }
+    };
+    let trajectories = specs
+        .iter()
+        .zip(extended.reference_orders())
+        .map(|(s, d)| reference::compile(s, *d))
+        .collect::<Result<Vec<Reference>, String>>()?;
+    let mut k0 = vec![0.0; extended.known_len()];
+    reference_signals(
+        &trajectories,
+        extended.reference_orders(),
+        schedule.t0,
+        &mut k0,
+    );
+    let start = servo_runtime::consistent_start(&mut extended, schedule, None, &k0).map_err(
+        |e| {
+            let why = match e {
+                SolveError::Singular { .. } => "the servo-constraints' derivatives are not independent there, so the outputs cannot move as the reference does".to_owned(),
+                SolveError::NoConvergence { residual_norm, iterations, .. } => format!(
+                    "no state meets the servo-constraints and their derivatives (residual {residual_norm:.3e} after {iterations} iterations)"
+                ),
+                other => other.to_string(),
+            };
+            format!("error: {moving_at}, and no consistent start meets it: {why}")
+        },
+    )?;
+    if kind == FormulationKind::Extended {
+        return Ok(Some(start));
     }
-    Ok(())
+    let mut w0 = vec![0.0; dae.dimension()];
+    servo_runtime::transfer_state(&extended, &start, dae, &mut w0)
+        .map_err(|e| format!("error: the consistent start of `{}`: {e}", model.name()))?;
+    Ok(Some(w0))
 }
 
 /// Every reference and the derivatives the formulation reads are finite at every time of the

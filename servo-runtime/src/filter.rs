@@ -133,6 +133,28 @@ impl StateVariableFilter {
         self.t
     }
 
+    /// The states x₁ … x_{r+1} at the last sample: with [`Self::resume`], a filter run once
+    /// over a recorded signal is read anywhere later without running it again.
+    pub fn state(&self) -> &[f64] {
+        &self.x[..self.order + 1]
+    }
+
+    /// Continue from `state` (from [`Self::state`]) at the sample `u` at time `t`.
+    /// `BadTime` when `t` is not finite or `state` does not have r + 1 entries.
+    pub fn resume(&mut self, t: f64, u: f64, state: &[f64]) -> Result<(), FilterError> {
+        let m = self.order + 1;
+        if !t.is_finite() || state.len() != m {
+            return Err(FilterError::BadTime);
+        }
+        if !u.is_finite() || state.iter().any(|x| !x.is_finite()) {
+            return Err(FilterError::NonFiniteSample);
+        }
+        self.x[..m].copy_from_slice(state);
+        self.u = u;
+        self.t = t;
+        Ok(())
+    }
+
     /// The next sample, one interval after the last: the filter advances to it.
     pub fn push(&mut self, u: f64) -> Result<(), FilterError> {
         if !u.is_finite() {
@@ -291,6 +313,38 @@ mod tests {
             sum += term;
         }
         1.0 - (-x).exp() * sum
+    }
+
+    /// A filter resumed from a saved state reads exactly what the running one reads, at the
+    /// sample and inside the next interval; a state of the wrong length is refused.
+    #[test]
+    fn a_resumed_filter_reads_as_the_running_one() {
+        let samples = [0.0, 0.3, 1.1, 0.7, -0.2, 0.4];
+        let times = [1.03, 1.034, 1.04];
+        let mut running = StateVariableFilter::new(3, 0.04, 0.01, 1.0, samples[0]).unwrap();
+        let mut saved = [0.0; 4];
+        let mut expected = [[0.0; 4]; 3];
+        for (i, &u) in samples.iter().enumerate().skip(1) {
+            running.push(u).unwrap();
+            if i == 3 {
+                saved.copy_from_slice(running.state());
+                for (t, e) in times.iter().zip(&mut expected) {
+                    running.derivatives_at(*t, samples[4], e).unwrap();
+                }
+            }
+        }
+        // Two samples later, resumed at sample 3.
+        let mut resumed = running.clone();
+        resumed.resume(1.03, samples[3], &saved).unwrap();
+        let mut got = [0.0; 4];
+        for (t, e) in times.iter().zip(&expected) {
+            resumed.derivatives_at(*t, samples[4], &mut got).unwrap();
+            assert_eq!(&got, e, "t = {t}");
+        }
+        assert_eq!(
+            resumed.resume(1.0, 0.0, &saved[..3]),
+            Err(FilterError::BadTime)
+        );
     }
 
     /// At rest at a value, a constant input keeps it there: z_d is the value, every

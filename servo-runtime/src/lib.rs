@@ -22,6 +22,7 @@ mod newton;
 #[cfg(feature = "std")]
 pub mod run;
 pub mod sampled;
+pub mod start;
 #[cfg(feature = "std")]
 pub mod tape;
 pub mod trajectory;
@@ -39,8 +40,11 @@ pub use integrator::{
 pub use linalg::OwnedPlan;
 pub use linalg::SparsePlan;
 #[cfg(feature = "std")]
-pub use run::{Schedule, integrate, integrate_from};
+pub use run::{
+    Schedule, consistent_start, integrate, integrate_from, integrate_from_state, static_equilibrium,
+};
 pub use sampled::Sampled;
+pub use start::{at_rest, is_at_rest, moving_start, transfer_state};
 pub use trajectory::{
     PreparedSmoothstep, Smoothstep, Trajectory, TrajectoryError, reference_signals,
 };

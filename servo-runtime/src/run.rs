@@ -128,6 +128,84 @@ pub fn integrate_from<D, K, V>(
     schedule: &Schedule,
     guess: Option<&[f64]>,
     mut known: K,
+    visit: V,
+) -> Result<(), SolveError>
+where
+    D: Dae,
+    K: FnMut(f64, &mut [f64]),
+    V: FnMut(&Integrator<'_, D>, Option<&StepStats>),
+{
+    let n = dae.dimension();
+    let mut k: Vec<f64> = vec![0.0; dae.known_len()];
+    known(schedule.t0, &mut k);
+    let w = static_equilibrium(&mut dae, schedule, guess, &k)?;
+    integrate_from_state(dae, schedule, &w[..n], known, visit)
+}
+
+/// The static equilibrium of `dae` at `schedule.t0` for the known signals `k` (seed Sect.
+/// 3.3): Newton from `guess` if given, then from each of `initial_guess`'s guesses until one
+/// converges; the first attempt's error if none does.
+pub fn static_equilibrium<D: Dae>(
+    dae: &mut D,
+    schedule: &Schedule,
+    guess: Option<&[f64]>,
+    k: &[f64],
+) -> Result<Vec<f64>, SolveError> {
+    let n = dae.dimension();
+    let mut real = vec![0.0; Buffers::real_len(n, dae.known_len())];
+    let mut pivots = vec![0; Buffers::pivots_len(n)];
+    let mut w = vec![0.0; n];
+    from_guesses(
+        dae,
+        schedule,
+        guess,
+        k,
+        &mut w,
+        &mut Buffers {
+            real: &mut real,
+            pivots: &mut pivots,
+        },
+    )?;
+    Ok(w)
+}
+
+/// The consistent start of the extended form `extended` at `schedule.t0` for the known
+/// signals `k0` there, moving or not: the static equilibrium at z_d(t0) (from `guess`, then
+/// the generic guesses), then [`moving_start`](crate::moving_start) onto the reference's
+/// derivatives. [`transfer_state`](crate::transfer_state) gives it to another form.
+pub fn consistent_start<E: Dae>(
+    extended: &mut E,
+    schedule: &Schedule,
+    guess: Option<&[f64]>,
+    k0: &[f64],
+) -> Result<Vec<f64>, SolveError> {
+    let n = extended.dimension();
+    let mut rest = k0.to_vec();
+    crate::start::at_rest(extended.reference_orders(), &mut rest);
+    let mut w = static_equilibrium(extended, schedule, guess, &rest)?;
+    let mut real = vec![0.0; Buffers::real_len(n, extended.known_len())];
+    let mut pivots = vec![0; Buffers::pivots_len(n)];
+    crate::start::moving_start(
+        extended,
+        schedule.t0,
+        k0,
+        &mut w,
+        &mut Buffers {
+            real: &mut real,
+            pivots: &mut pivots,
+        },
+        schedule.options,
+    )?;
+    Ok(w)
+}
+
+/// [`integrate`] from the state `w0` at `schedule.t0` (consistent initial values the caller
+/// found, e.g. by [`moving_start`](crate::moving_start)), without an initialization.
+pub fn integrate_from_state<D, K, V>(
+    dae: D,
+    schedule: &Schedule,
+    w0: &[f64],
+    mut known: K,
     mut visit: V,
 ) -> Result<(), SolveError>
 where
@@ -139,20 +217,6 @@ where
     let kn = dae.known_len();
     let mut real = vec![0.0; Buffers::real_len(n, kn)];
     let mut pivots = vec![0; Buffers::pivots_len(n)];
-    let mut k: Vec<f64> = vec![0.0; kn];
-    known(schedule.t0, &mut k);
-    let mut w = vec![0.0; n];
-    from_guesses(
-        &mut dae,
-        schedule,
-        guess,
-        &k,
-        &mut w,
-        &mut Buffers {
-            real: &mut real,
-            pivots: &mut pivots,
-        },
-    )?;
     let buffers = Buffers {
         real: &mut real,
         pivots: &mut pivots,
@@ -162,7 +226,7 @@ where
         schedule.method,
         schedule.options,
         schedule.t0,
-        &w,
+        w0,
         buffers,
     )?;
     visit(&it, None);
