@@ -10,6 +10,7 @@ mod forward;
 mod paper;
 mod plot;
 mod reference;
+mod samples;
 mod simulate;
 mod solve;
 

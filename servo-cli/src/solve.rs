@@ -24,10 +24,14 @@ pub struct Args {
     /// Which model of the file.
     #[arg(long)]
     model: Option<String>,
-    /// A reference per output: `z=smoothstep(z0,z1,t0,tf,s)`, or any expression in t
-    /// (`z=0.2*sin(2*pi*t)`, sums of smoothsteps).
+    /// A reference per output: `z=smoothstep(z0,z1,t0,tf,s)`, any expression in t
+    /// (`z=0.2*sin(2*pi*t)`, sums of smoothsteps), or samples `z=@file.csv[:column]`.
     #[arg(long = "traj", value_name = "OUTPUT=REFERENCE")]
     trajectories: Vec<String>,
+    /// The time constant τ of the state-variable filter (τs + 1)^-(r+1) of sampled
+    /// references (default: 5 sample intervals).
+    #[arg(long = "filter-tau")]
+    filter_tau: Option<f64>,
     /// The step size.
     #[arg(long)]
     dt: f64,
@@ -116,28 +120,49 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             .into());
         }
     }
-    let specs = reference::parse_specs(&model, &args.trajectories)?;
-    // Compiled once here for their errors and their smoothsteps (which bound the run), and
-    // again below with the derivatives the formulation reads.
+    if let Some(tau) = args.filter_tau
+        && !(tau > 0.0 && tau.is_finite())
+    {
+        return Err(format!(
+            "error: `--filter-tau {tau}`: the filter's time constant must be a positive finite number"
+        )
+        .into());
+    }
+    let mut specs = reference::parse_specs(&model, &args.trajectories)?;
+    for s in &mut specs {
+        s.filter_tau = args.filter_tau;
+    }
+    if args.filter_tau.is_some() && !specs.iter().any(|s| s.text.starts_with('@')) {
+        eprintln!(
+            "warning: `--filter-tau` applies to sampled references (`--traj z=@file.csv`), and there is none"
+        );
+    }
+    // Compiled once here for their errors, their smoothsteps and samples (which bound the
+    // run), and again below with the derivatives the formulation reads.
     let probes = specs
         .iter()
         .map(|s| reference::compile(s, 0))
         .collect::<Result<Vec<Reference>, String>>()?;
     let smoothsteps: Vec<_> = probes.iter().flat_map(Reference::smoothsteps).collect();
-    // DESIGN.md: the earliest t0 of the smoothsteps, or 0; the end at the latest tf.
+    let spans: Vec<(f64, f64)> = probes.iter().filter_map(Reference::samples_span).collect();
+    // DESIGN.md: the earliest t0 of the smoothsteps or first sample, or 0; the end at the
+    // latest tf or last sample.
     let t0 = smoothsteps
         .iter()
         .map(|t| t.t0)
+        .chain(spans.iter().map(|s| s.0))
         .reduce(f64::min)
         .unwrap_or(0.0);
-    let t_end = match (
-        args.t_end,
-        smoothsteps.iter().map(|t| t.tf).reduce(f64::max),
-    ) {
+    let latest = smoothsteps
+        .iter()
+        .map(|t| t.tf)
+        .chain(spans.iter().map(|s| s.1))
+        .reduce(f64::max);
+    let t_end = match (args.t_end, latest) {
         (Some(t), _) => t,
         (None, Some(tf)) => tf,
         (None, None) => {
-            return Err("error: the references contain no smoothstep, so nothing ends the run: give `--t-end T`".to_owned().into());
+            return Err("error: the references contain no smoothstep and no samples, so nothing ends the run: give `--t-end T`".to_owned().into());
         }
     };
     if t_end.is_nan() || t_end <= t0 {
@@ -145,6 +170,19 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     }
     if !t_end.is_finite() {
         return Err(format!("error: `--t-end {t_end}`: the end time must be finite").into());
+    }
+    for (spec, p) in specs.iter().zip(&probes) {
+        if let Some((_, last)) = p.samples_span()
+            && t_end > last
+        {
+            return Err(format!(
+                "error: `--traj {}`: the samples end at t = {}, before the run's end at t = {}: give `--t-end` no later than the last sample",
+                spec.spec,
+                time(last),
+                time(t_end)
+            )
+            .into());
+        }
     }
     let (steps, on_grid) = grid_steps(t0, t_end, args.dt);
     if steps == 0 {
@@ -182,6 +220,12 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             }
         }
     };
+    // A sampled reference's filter gives z_d … z_d^(r), r the output's relative degree.
+    if let Some(r) = &relative_degree {
+        for (s, ri) in specs.iter_mut().zip(r) {
+            s.filter_order = Some(*ri);
+        }
+    }
     // The input is continuous only if s ≥ r (DESIGN.md, "Trajectories").
     if let Some(r) = &relative_degree {
         for ((o, tr), ri) in model.outputs().iter().zip(&probes).zip(r) {
