@@ -27,7 +27,7 @@ use crate::integrator::{Buffers, NewtonOptions, SolveError};
 use crate::linalg::{lu_factor, lu_solve};
 use crate::newton::{NanMax, singular};
 
-/// Gauss–Newton updates (each with up to [`MAX_HALVINGS`] halvings) before the hidden
+/// Gauss–Newton updates (each with up to 40 halvings) before the hidden
 /// constraints count as unreachable.
 pub const MAX_START_ITERATIONS: usize = 100;
 
