@@ -13,6 +13,7 @@ mod reference;
 mod samples;
 mod simulate;
 mod solve;
+mod stable;
 
 use std::process::ExitCode;
 

@@ -14,8 +14,8 @@ use std::time::Instant;
 use servo_model::{FormulationKind as Kind, Model};
 use servo_runtime::{Dae, Method, Schedule, Smoothstep, Trajectory};
 use servo_seed::experiments::{
-    ACTUATORS, CHAIN, MASS_ON_CAR, MASS_ON_CAR_EXTENDED, MASS_ON_CAR_REDUNDANT, Solve,
-    StructureCase, TABLE_1, TABLE_4, chain, crane, extended, mass_on_car,
+    ACTUATORS, CHAIN, MASS_ON_CAR, MASS_ON_CAR_EXTENDED, MASS_ON_CAR_LEVER, MASS_ON_CAR_REDUNDANT,
+    Solve, StructureCase, TABLE_1, TABLE_4, chain, crane, extended, mass_on_car,
 };
 
 use crate::plot::{Panel, Style, write_loglog_styled, write_svg, write_xy_svg};
@@ -71,6 +71,10 @@ const SECTIONS: &[Section] = &[
         long_chains,
     ),
     ("Beyond the seed: the nonlinear crane", crane_orders),
+    (
+        "Beyond the seed: stable inversion of a non-minimum-phase output",
+        stable_inversion,
+    ),
 ];
 
 impl Paper {
@@ -1016,5 +1020,155 @@ fn crane_orders(p: &mut Paper) -> Result<(), String> {
     }
     t.push_str("\nThe extended (index-1) form of a flat model fixes every unknown by its hidden constraints: it is algebraic, and exact at every step from the vertical rope on. On the reduced (index-3) forms every method keeps its order in the input down to Δt = 0.001. Rounding sets a floor there, two numerical derivatives of positions known to ε (about ε |x| (Σ_j |α_j|)² / Δt²), which this fast motion keeps below the errors; `servo-runtime/README.md` has Newton's test, the index weights, the floor and the dummy derivatives, and `cargo test --release -p models --test crane_orders -- --nocapture` runs this study with its assertions.\n\n");
     p.report.push_str(&t);
+    Ok(())
+}
+
+/// A solution on its grid: (times, unknown names, one state per time).
+type Sampled = (Vec<f64>, Vec<String>, Vec<Vec<f64>>);
+
+/// The bounded inverse of `m` (extended form) for `traj` on the window [−pre, t_end + post]
+/// at `dt`.
+fn bounded_inverse(
+    m: &Model,
+    traj: &Smoothstep,
+    t_end: f64,
+    window: (f64, f64),
+    dt: f64,
+) -> Result<Sampled, String> {
+    let compiled = servo_model::compile(m, Kind::Extended).map_err(|e| e.to_string())?;
+    let mut dae = servo_model::backend::tape::build(&compiled);
+    let orders = compiled.reference_orders.clone();
+    let (before, after) = (
+        (window.0 / dt).ceil() as usize,
+        (window.1 / dt).ceil() as usize,
+    );
+    let w = servo_runtime::Window {
+        t_start: -(before as f64) * dt,
+        dt,
+        steps: before + (t_end / dt).round() as usize + after,
+    };
+    let solution = servo_runtime::stable_inversion(
+        &mut dae,
+        &w,
+        |t, k| servo_runtime::reference_signals(std::slice::from_ref(traj), &orders, t, k),
+        servo_runtime::NewtonOptions::default(),
+    )
+    .map_err(|e| e.to_string())?;
+    let times = (0..=w.steps).map(|i| w.time(i)).collect();
+    let states = (0..=w.steps).map(|i| solution.state(i).to_vec()).collect();
+    Ok((times, compiled.unknowns.clone(), states))
+}
+
+fn stable_inversion(p: &mut Paper) -> Result<(), String> {
+    use servo_seed::references::lever;
+    let m = model(MASS_ON_CAR_LEVER.source, &[])?;
+    let traj = Smoothstep::new(0.0, 1.0, 0.0, 2.0, 4).map_err(|e| e.to_string())?;
+    let tail = 1e6f64.ln();
+    // The CLI's default window: tails e^(−σT) = 1e-6 for the zeros 5 and −1.
+    let window = (tail / lever::ZEROS[0], tail / -lever::ZEROS[1]);
+    let exact = |t: f64| lever::input(0.0, 1.0, 0.0, 2.0, t);
+    let mut t = String::from(
+        "## Beyond the seed: stable inversion of a non-minimum-phase output\n\nThe mass-on-car with the output z = x1 + c s1 beyond mass 2 (`models/mass_on_car_lever.servo`, c = 2, d = 4) has the zeros 5 and −1: integrated forward, its inverse model grows like e^(5t). `servo solve --stable-inversion` solves the boundary value problem on the window [−pre, t_f + post] instead (extended form, implicit Euler, Newton over all steps at once, banded LU), with no stable part of the internal dynamics at the window's start and no unstable part at its end; the window is the default one, tails e^(−σT) = 1e-6: pre = ln(10⁶)/5 = 2.763 s, post = ln(10⁶)/1 = 13.816 s. z_d = smoothstep(0, 1, 0, 2, 4). The exact bounded input comes from the partial fractions of the transfer function (`servo_seed::references::lever`: the stable zero's part causal, the unstable zero's anti-causal).\n\n| Δt | e_max = max \\|F − F_exact\\| |\n|---|---|\n",
+    );
+    let mut row = Vec::new();
+    let mut fine = None;
+    for dt in [0.01, 0.005, 0.0025] {
+        let (times, names, states) = bounded_inverse(&m, &traj, 2.0, window, dt)?;
+        let f = names.iter().position(|n| n == "F").ok_or("no input F")?;
+        let e = times
+            .iter()
+            .zip(&states)
+            .step_by(4)
+            .map(|(t, w)| (w[f] - exact(*t)).abs())
+            .fold(0.0, f64::max);
+        let _ = writeln!(t, "| {dt} | {e:.3e} |");
+        row.push((dt, Some(e)));
+        fine = Some((times, names, states, f));
+    }
+    let _ = writeln!(t, "\nFitted order: {}.\n", fitted_order(&row));
+    let (times, names, states, f) = fine.ok_or("no solve")?;
+    // The forward check from the window's start.
+    let inputs: Vec<Vec<f64>> = states.iter().map(|w| vec![w[f]]).collect();
+    let initial: HashMap<String, f64> = names
+        .iter()
+        .cloned()
+        .zip(states[0].iter().copied())
+        .collect();
+    let (sim, error) = crate::forward::simulate(
+        &m,
+        &times,
+        &inputs,
+        &initial,
+        4,
+        crate::forward::Interpolation::Linear,
+    );
+    let mut zd = [0.0];
+    let shown = |t: f64| t <= 6.0;
+    let reference: Vec<(f64, f64)> = times
+        .iter()
+        .filter(|t| shown(**t))
+        .map(|t| {
+            traj.derivatives(*t, &mut zd);
+            (*t, zd[0])
+        })
+        .collect();
+    let simulated: Vec<(f64, f64)> = sim
+        .rows
+        .iter()
+        .filter(|(t, _, _)| shown(*t))
+        .map(|(t, _, z)| (*t, z[0]))
+        .collect();
+    let tracking = sim
+        .rows
+        .iter()
+        .map(|(t, _, z)| {
+            traj.derivatives(*t, &mut zd);
+            (z[0] - zd[0]).abs()
+        })
+        .fold(0.0, f64::max);
+    let computed: Vec<(f64, f64)> = times
+        .iter()
+        .zip(&states)
+        .filter(|(t, _)| shown(**t))
+        .map(|(t, w)| (*t, w[f]))
+        .collect();
+    let analytic: Vec<(f64, f64)> = times
+        .iter()
+        .filter(|t| shown(**t))
+        .step_by(8)
+        .map(|t| (*t, exact(*t)))
+        .collect();
+    let panels = [
+        Panel {
+            title: "Bounded input: pre-actuation before t = 0, post-actuation after t = 2".into(),
+            y_label: "F [N]".into(),
+            series: vec![
+                ("F, stable inversion".into(), computed),
+                ("F exact (partial fractions)".into(), analytic),
+            ],
+        },
+        Panel {
+            title: "Forward check: the computed input into the forward model".into(),
+            y_label: "z [m]".into(),
+            series: vec![
+                ("z_d".into(), reference),
+                ("z simulated with F".into(), simulated),
+            ],
+        },
+    ];
+    write_svg(
+        &p.path("stable_inversion.svg"),
+        "Stable inversion of the lever output, dt = 0.0025 s",
+        &panels,
+    )?;
+    p.report.push_str(&t);
+    p.figure("stable_inversion.svg", "Stable inversion: the bounded input starts 2.76 s before the reference moves and settles after it (top, shown to t = 6 s of the window's 15.8 s); the forward simulation of that input from the window's start tracks z_d (bottom)");
+    let _ = writeln!(
+        p.report,
+        "The forward simulation of the computed input (Δt = 0.0025 s) tracks z_d within {tracking:.2e} m over the whole window{}. `cargo test -p models --test stable_inversion` checks the first order and the window, `servo-cli/tests/stable_inversion.rs` the nonlinear passive arm (tip output), whose forward check stays within 1e-4 of z_d's range at Δt = 0.0005 s.\n",
+        error
+            .map(|e| format!(" (it stopped: {e})"))
+            .unwrap_or_default()
+    );
     Ok(())
 }

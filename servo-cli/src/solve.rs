@@ -13,69 +13,79 @@ use servo_runtime::{
 };
 
 use crate::Failure;
-use crate::checks::{ConstraintMonitor, TrackingCheck, time};
+use crate::checks::{ConstraintMonitor, ConstraintReport, TrackingCheck, time};
 use crate::reference::{self, Reference};
 
 /// Arguments of `servo solve`.
 #[derive(clap::Args)]
 pub struct Args {
     /// The `.servo` file.
-    file: PathBuf,
+    pub(crate) file: PathBuf,
     /// Which model of the file.
     #[arg(long)]
-    model: Option<String>,
+    pub(crate) model: Option<String>,
     /// A reference per output: `z=smoothstep(z0,z1,t0,tf,s)`, any expression in t
     /// (`z=0.2*sin(2*pi*t)`, sums of smoothsteps), or samples `z=@file.csv[:column]`.
     #[arg(long = "traj", value_name = "OUTPUT=REFERENCE")]
-    trajectories: Vec<String>,
+    pub(crate) trajectories: Vec<String>,
     /// The time constant τ of the state-variable filter (τs + 1)^-(r+1) of sampled
     /// references (default: 5 sample intervals).
     #[arg(long = "filter-tau")]
-    filter_tau: Option<f64>,
+    pub(crate) filter_tau: Option<f64>,
     /// The step size.
     #[arg(long)]
-    dt: f64,
+    pub(crate) dt: f64,
     /// End time (default: the latest tf of the trajectories).
     #[arg(long = "t-end")]
-    t_end: Option<f64>,
+    pub(crate) t_end: Option<f64>,
     /// original | projected | substituted | extended (index 1 by minimal extension).
     #[arg(long, default_value = "original")]
-    formulation: String,
+    pub(crate) formulation: String,
     /// implicit-euler | linear-implicit-euler | bdf2 … bdf5 | radau3 | radau5.
     #[arg(long, default_value = "implicit-euler")]
-    method: String,
+    pub(crate) method: String,
     /// Newton iterations per step.
     #[arg(long = "newton-max-iter", default_value_t = 10)]
-    newton_max_iter: usize,
+    pub(crate) newton_max_iter: usize,
     /// Newton tolerance (scaled update and backward-error residual).
     #[arg(long = "newton-tol", default_value_t = 1e-10)]
-    newton_tol: f64,
+    pub(crate) newton_tol: f64,
     /// Override a parameter, e.g. `--param alpha=pi/4`.
     #[arg(long = "param", value_name = "NAME=VALUE")]
-    params: Vec<String>,
+    pub(crate) params: Vec<String>,
     /// Override a structural size, e.g. `--const f=4`.
     #[arg(long = "const", value_name = "NAME=INTEGER")]
-    consts: Vec<String>,
+    pub(crate) consts: Vec<String>,
     /// Write the CSV here (default: stdout).
     #[arg(long)]
-    out: Option<PathBuf>,
+    pub(crate) out: Option<PathBuf>,
     /// Write an SVG plot of the reference, the coordinates and the inputs here.
     #[arg(long)]
-    plot: Option<PathBuf>,
+    pub(crate) plot: Option<PathBuf>,
     /// Skip the forward simulation of the computed input (the constraint check stays).
     #[arg(long = "no-verify")]
-    no_verify: bool,
+    pub(crate) no_verify: bool,
     /// Tolerance of the checks (exit status 3 above it), relative to each reference's range
     /// (constraint residuals: to their natural scale); see docs/cli.md.
     #[arg(long = "verify-tol", default_value_t = 1e-2)]
-    verify_tol: f64,
+    pub(crate) verify_tol: f64,
     /// Add a `condition_number` column: κ₂ of the Newton matrix at each step (seed Fig. 15).
     #[arg(long)]
-    condition: bool,
+    pub(crate) condition: bool,
     /// Integrate even when the outputs are non-minimum phase (zeros with positive real part):
     /// the internal dynamics then grows without bound.
     #[arg(long = "allow-unstable-zero-dynamics")]
-    allow_unstable_zero_dynamics: bool,
+    pub(crate) allow_unstable_zero_dynamics: bool,
+    /// The bounded, non-causal inverse of a non-minimum-phase output (a boundary value
+    /// problem on [t0 − pre, t_end + post], the extended form, implicit Euler).
+    #[arg(long = "stable-inversion")]
+    pub(crate) stable_inversion: bool,
+    /// The pre-actuation before t0 (default: from the unstable zeros, tails below 1e-6).
+    #[arg(long, requires = "stable_inversion")]
+    pub(crate) preactuation: Option<f64>,
+    /// The post-actuation after the end (default: from the stable zeros, tails below 1e-6).
+    #[arg(long, requires = "stable_inversion")]
+    pub(crate) postactuation: Option<f64>,
 }
 
 /// Run the command; `Err` carries the whole message for stderr and says which exit status
@@ -201,9 +211,18 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     }
     // One analysis at these parameters: the zero dynamics (refuse unstable ones before
     // integrating) and the relative degree.
-    let relative_degree = match servo_model::analyze(&model) {
+    let analysis = servo_model::analyze(&model);
+    // Stable inversion where it applies; where it is not needed, the causal solve below.
+    let stable_zeros = if args.stable_inversion {
+        crate::stable::applies(&analysis)?
+    } else {
+        None
+    };
+    let relative_degree = match analysis {
         Ok(a) => {
-            check_zero_dynamics(&a, args.allow_unstable_zero_dynamics)?;
+            if stable_zeros.is_none() {
+                check_zero_dynamics(&a, args.allow_unstable_zero_dynamics)?;
+            }
             a.relative_degree
         }
         Err(e) => {
@@ -241,6 +260,9 @@ pub fn run(args: &Args) -> Result<(), Failure> {
                 _ => {}
             }
         }
+    }
+    if let Some(zeros) = &stable_zeros {
+        return crate::stable::solve(args, &model, &specs, zeros, t0, t_end);
     }
     let compiled = servo_model::compile(&model, kind).map_err(|e| format!("error: {e}"))?;
     let dae = servo_model::backend::tape::build(&compiled);
@@ -353,40 +375,62 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     }
     finish(args, &csv)?;
     let constraints = monitor.report(args.verify_tol);
-    let mut failures: Vec<String> = constraints.failure.iter().cloned().collect();
-    if args.plot.is_some() || !args.no_verify {
-        // Plot and verify what was written, read back as `servo simulate` reads it: the check
-        // then covers the printed precision too, not only the solver's values.
-        let table = crate::simulate::Csv::parse(&csv, "the solution")?;
-        if let Some(path) = &args.plot {
-            plot_solution(path, &model, &table, &trajectories)?;
-        }
-        if !args.no_verify {
-            let check = TrackingCheck::new(constraints.reference_scales.clone(), args.verify_tol);
-            failures.extend(verify(&model, &table, &trajectories, check)?);
-        }
-    }
-    let largest_constraint = match &constraints.largest {
-        Some((v, which, t)) => format!("{v:.3e} ({which}, at t = {})", time(*t)),
-        None => format!("{:.3e}", 0.0),
-    };
+    let failures = check_written(args, &model, &csv, &constraints, &trajectories)?;
     let largest_newton = if newton_worst == 0.0 {
         format!("{newton_worst:.3e}")
     } else {
         format!("{newton_worst:.3e} (at t = {})", time(newton_at))
     };
     eprintln!(
-        "{} / {}: {steps} steps of {} with dt = {}; largest constraint residual {largest_constraint}; largest Newton residual {largest_newton}; at most {most_iterations} Newton iterations per step{}",
+        "{} / {}: {steps} steps of {} with dt = {}; largest constraint residual {}; largest Newton residual {largest_newton}; at most {most_iterations} Newton iterations per step{}",
         model.name(),
         kind.as_str(),
         args.method,
         args.dt,
+        largest_constraint(&constraints),
         match (&compiled.dummy_derivatives, switches_said) {
             (None, _) => String::new(),
             (Some(_), 1) => "; the dummy derivatives switched once".to_string(),
             (Some(_), k) => format!("; the dummy derivatives switched {k} times"),
         }
     );
+    conclude(args, &failures, rows)
+}
+
+/// The checks of a written solution: the constraint check's failure, then (read back as
+/// `servo simulate` reads it, so the check covers the printed precision too) the plot and
+/// the forward simulation's tracking check.
+pub(crate) fn check_written(
+    args: &Args,
+    model: &Model,
+    csv: &str,
+    constraints: &ConstraintReport,
+    trajectories: &[Reference],
+) -> Result<Vec<String>, String> {
+    let mut failures: Vec<String> = constraints.failure.iter().cloned().collect();
+    if args.plot.is_some() || !args.no_verify {
+        let table = crate::simulate::Csv::parse(csv, "the solution")?;
+        if let Some(path) = &args.plot {
+            plot_solution(path, model, &table, trajectories)?;
+        }
+        if !args.no_verify {
+            let check = TrackingCheck::new(constraints.reference_scales.clone(), args.verify_tol);
+            failures.extend(verify(model, &table, trajectories, check)?);
+        }
+    }
+    Ok(failures)
+}
+
+/// The summary's largest constraint residual: value, which, where.
+pub(crate) fn largest_constraint(constraints: &ConstraintReport) -> String {
+    match &constraints.largest {
+        Some((v, which, t)) => format!("{v:.3e} ({which}, at t = {})", time(*t)),
+        None => format!("{:.3e}", 0.0),
+    }
+}
+
+/// Success, or exit status 3 with every failed check (DESIGN.md).
+pub(crate) fn conclude(args: &Args, failures: &[String], rows: usize) -> Result<(), Failure> {
     if failures.is_empty() {
         return Ok(());
     }
@@ -428,7 +472,7 @@ fn switched(unknowns: &[String], before: &[usize], now: &[usize]) -> String {
 
 /// The number of steps of `dt` from `t0` that end at `t_end` or at the last step before it,
 /// and whether they end at `t_end` (up to the rounding of the grid's times).
-fn grid_steps(t0: f64, t_end: f64, dt: f64) -> (usize, bool) {
+pub(crate) fn grid_steps(t0: f64, t_end: f64, dt: f64) -> (usize, bool) {
     let exact = (t_end - t0) / dt;
     let nearest = exact.round();
     // A quotient off an integer by rounding alone (0.3 / 0.1 = 2.9999999999999996).
@@ -514,7 +558,7 @@ fn check_zero_dynamics(a: &servo_model::Analysis, allow_unstable: bool) -> Resul
         return Err(format!(
             "error: {what}.\n\
              The inverse model cannot be integrated forward in time: its internal dynamics grows without bound (like e^({rate} t)) whatever the step size, and so would the computed input. \
-             Stable inversion (a boundary value problem in time, non-causal) is not implemented yet; choose outputs whose zeros are in the left half-plane (`servo analyze` lists them), or pass --allow-unstable-zero-dynamics to integrate anyway. Nothing was written."
+             Pass --stable-inversion for the bounded, non-causal inverse (it starts before t0 and settles after the motion), choose outputs whose zeros are in the left half-plane (`servo analyze` lists them), or pass --allow-unstable-zero-dynamics to integrate anyway. Nothing was written."
         ));
     }
     if !nmp.marginal.is_empty() {
@@ -535,7 +579,7 @@ fn check_zero_dynamics(a: &servo_model::Analysis, allow_unstable: bool) -> Resul
     Ok(())
 }
 
-fn finish(args: &Args, csv: &str) -> Result<(), String> {
+pub(crate) fn finish(args: &Args, csv: &str) -> Result<(), String> {
     match &args.out {
         Some(p) => crate::write_atomically(p, csv),
         None => {
@@ -627,7 +671,7 @@ fn moving_start(
 /// Every reference and the derivatives the formulation reads are finite at every time of the
 /// grid: a reference that is not (`1/t` from t = 0, `ln(t - 1)`) is refused before anything
 /// is integrated or written.
-fn check_finite(
+pub(crate) fn check_finite(
     specs: &[reference::Spec],
     trajectories: &[Reference],
     orders: &[usize],
@@ -656,16 +700,16 @@ fn check_finite(
 }
 
 /// The CSV columns of DESIGN.md, read from a solution row through the compiled formulation.
-struct Table<'a> {
+pub(crate) struct Table<'a> {
     compiled: &'a Compiled,
 }
 
 impl<'a> Table<'a> {
-    fn new(compiled: &'a Compiled) -> Table<'a> {
+    pub(crate) fn new(compiled: &'a Compiled) -> Table<'a> {
         Table { compiled }
     }
 
-    fn header(&self, condition: bool) -> String {
+    pub(crate) fn header(&self, condition: bool) -> String {
         let mut names = vec!["t"];
         names.extend(self.compiled.variables.iter().map(|(n, _)| n.as_str()));
         names.extend(["newton_iterations", "residual_norm"]);
@@ -678,7 +722,7 @@ impl<'a> Table<'a> {
     }
 
     /// One row: `variables` from [`Compiled::eval_variables`].
-    fn row(
+    pub(crate) fn row(
         &self,
         out: &mut String,
         t: f64,
@@ -700,7 +744,7 @@ impl<'a> Table<'a> {
 }
 
 /// Shortest round-trip text: plain for ordinary magnitudes, exponent form otherwise.
-fn number(v: f64) -> String {
+pub(crate) fn number(v: f64) -> String {
     let a = v.abs();
     if v == 0.0 || (1e-4..1e15).contains(&a) || !v.is_finite() {
         format!("{v}")

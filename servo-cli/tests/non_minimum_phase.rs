@@ -114,7 +114,7 @@ fn analyze_report_says_non_minimum_phase_and_names_the_zeros() {
     assert!(out.contains("  minimum phase      no\n"), "{out}");
     assert!(
         out.contains(
-            "non-minimum phase: unstable zero 5 — the inverse model cannot be integrated forward in time (its internal dynamics grows without bound); stable inversion needs a boundary value problem"
+            "non-minimum phase: unstable zero 5 — the inverse model cannot be integrated forward in time (its internal dynamics grows without bound); stable inversion gives the bounded, non-causal inverse (`servo solve --stable-inversion`: the input starts before the motion and settles after it)"
         ),
         "{out}"
     );

@@ -75,9 +75,13 @@ fn paper_writes_the_report_and_the_figures() {
         "fig13_chain.svg",
         "fig14_chain_emax.svg",
         "fig15_chain_condition.svg",
+        "stable_inversion.svg",
     ] {
         let svg = std::fs::read_to_string(dir.join(fig)).unwrap_or_else(|e| panic!("{fig}: {e}"));
-        assert!(svg.starts_with("<svg") && svg.contains("Fig."), "{fig}");
+        assert!(
+            svg.starts_with("<svg") && (svg.contains("Fig.") || svg.contains("Stable")),
+            "{fig}"
+        );
         assert!(report.contains(fig), "{fig} is referenced in the report");
     }
     std::fs::remove_dir_all(&dir).ok();

@@ -365,9 +365,14 @@ fn trim(v: f64) -> String {
 pub fn unstable_sentence(nmp: &NonMinimumPhase) -> Option<String> {
     (!nmp.unstable.is_empty()).then(|| {
         format!(
-            "non-minimum phase: unstable zero{} {} — the inverse model cannot be integrated forward in time (its internal dynamics grows without bound); stable inversion needs a boundary value problem",
+            "non-minimum phase: unstable zero{} {} — the inverse model cannot be integrated forward in time (its internal dynamics grows without bound); {}",
             if nmp.unstable.len() == 1 { "" } else { "s" },
-            format_zeros(&nmp.unstable)
+            format_zeros(&nmp.unstable),
+            if nmp.marginal.is_empty() {
+                "stable inversion gives the bounded, non-causal inverse (`servo solve --stable-inversion`: the input starts before the motion and settles after it)"
+            } else {
+                "and with zeros on the imaginary axis no bounded inverse exists either"
+            }
         )
     })
 }

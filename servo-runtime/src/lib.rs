@@ -11,11 +11,15 @@
 #![cfg_attr(not(feature = "std"), no_std)]
 
 pub mod analysis;
+#[cfg(feature = "std")]
+pub mod band;
 pub mod dae;
 pub mod dummies;
 pub mod filter;
 pub mod fixed;
 pub mod integrator;
+#[cfg(feature = "std")]
+pub mod inversion;
 pub mod linalg;
 pub mod math;
 mod newton;
@@ -36,6 +40,8 @@ pub use fixed::FixedEuler;
 pub use integrator::{
     Buffers, Integrator, Method, NewtonOptions, SolveError, StepStats, consistent_initial_values,
 };
+#[cfg(feature = "std")]
+pub use inversion::{InverseTrajectory, InversionError, Window, stable_inversion};
 #[cfg(feature = "std")]
 pub use linalg::OwnedPlan;
 pub use linalg::SparsePlan;

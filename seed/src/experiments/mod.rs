@@ -52,6 +52,9 @@ pub const MASS_ON_CAR_REDUNDANT: ModelFile = model_file!("mass_on_car_redundant.
 /// The extended mass-on-car (Eqs. 4.21–4.25); its defaults are Table 3 with d1 = d2 = 0
 /// and α = 0.
 pub const MASS_ON_CAR_EXTENDED: ModelFile = model_file!("mass_on_car_extended.servo");
+/// The mass-on-car with a lever output beyond mass 2 (beyond the seed): non-minimum phase,
+/// zeros 5 and −1 at its defaults.
+pub const MASS_ON_CAR_LEVER: ModelFile = model_file!("mass_on_car_lever.servo");
 /// The f-mass chain (Eqs. 4.54–4.62), `const f = 2`; its defaults are Table 5.
 pub const CHAIN: ModelFile = model_file!("chain.servo");
 /// The planar overhead crane in redundant coordinates (beyond the seed).

@@ -8,9 +8,12 @@
 //! - [`chain`]: Eq. 4.74 generalized to f masses, by the elimination of Eqs. 4.70–4.73 and,
 //!   independently, by the transfer function (Eq. 4.69 generalized); the damped chain;
 //! - [`crane`]: beyond the seed, the planar overhead crane's flat inverse (the load position
-//!   as the flat output).
+//!   as the flat output);
+//! - [`lever`]: beyond the seed, the exact bounded, non-causal inverse of the mass-on-car with
+//!   a non-minimum-phase lever output (stable inversion).
 
 pub mod chain;
 pub mod crane;
 pub mod extended;
+pub mod lever;
 pub mod mass_on_car;
