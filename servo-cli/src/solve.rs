@@ -39,8 +39,9 @@ pub struct Args {
     #[arg(long = "t-end")]
     pub(crate) t_end: Option<f64>,
     /// original | projected | substituted | extended (index 1 by minimal extension).
-    #[arg(long, default_value = "original")]
-    pub(crate) formulation: String,
+    /// (Default `original`; `extended` with --stable-inversion.)
+    #[arg(long)]
+    pub(crate) formulation: Option<String>,
     /// implicit-euler | linear-implicit-euler | bdf2 … bdf5 | radau3 | radau5.
     #[arg(long, default_value = "implicit-euler")]
     pub(crate) method: String,
@@ -97,12 +98,13 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         &args.params,
         &args.consts,
     )?;
-    let kind = FormulationKind::from_name(&args.formulation)
+    let formulation = args.formulation.as_deref().unwrap_or("original");
+    let kind = FormulationKind::from_name(formulation)
         .filter(|k| *k != FormulationKind::Forward)
         .ok_or_else(|| {
             format!(
                 "error: unknown formulation `{}`: expected original, projected, substituted or extended",
-                args.formulation
+                formulation
             )
         })?;
     let method = Method::from_name(&args.method).ok_or_else(|| {

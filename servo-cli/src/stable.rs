@@ -111,17 +111,11 @@ pub fn solve(
         )
         .into());
     }
-    match args.formulation.as_str() {
-        "extended" => {}
-        "original" => eprintln!(
-            "note: --stable-inversion solves the extended (index-1) form, whatever --formulation says"
-        ),
-        other => {
-            return Err(format!(
-                "error: --stable-inversion solves the extended (index-1) form; `--formulation {other}` is not available with it"
-            )
-            .into());
-        }
+    if let Some(other) = args.formulation.as_deref().filter(|f| *f != "extended") {
+        return Err(format!(
+            "error: --stable-inversion solves the extended (index-1) form; `--formulation {other}` is not available with it"
+        )
+        .into());
     }
     if args.condition {
         return Err(
@@ -185,6 +179,18 @@ pub fn solve(
         steps,
     };
     check_finite(specs, &trajectories, &orders, &schedule)?;
+    // The boundary conditions are those of rest: a reference still moving at an end of the
+    // window makes them approximate there.
+    let mut k_end = vec![0.0; dae.known_len()];
+    for (t, end) in [(t_start, "start"), (grid(steps), "end")] {
+        reference_signals(&trajectories, &orders, t, &mut k_end);
+        if !servo_runtime::is_at_rest(&orders, &k_end) {
+            eprintln!(
+                "warning: the reference is still moving at the window's {end} (t = {}): the boundary conditions there are those of rest, so the bounded inverse is approximate near it (let the reference rest outside its motion, e.g. by smoothsteps)",
+                time(t)
+            );
+        }
+    }
     let options = NewtonOptions {
         max_iterations: args.newton_max_iter.max(1),
         tolerance: args.newton_tol,
