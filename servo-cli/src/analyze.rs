@@ -46,23 +46,22 @@ pub fn run(args: &Args) -> Result<(), String> {
     if args.json {
         let text = serde_json::to_string_pretty(&to_json(&analysis))
             .map_err(|e| format!("error: cannot write JSON: {e}"))?;
-        println!("{text}");
+        crate::output::to_stdout(&format!("{text}\n"))?;
     } else {
-        print!("{}", report::text_report(&analysis));
+        crate::output::to_stdout(&report::text_report(&analysis))?;
     }
     Ok(())
 }
 
 /// Read, compile and select the model, taken at the `--param` values.
 pub fn load(
-    file: &PathBuf,
+    file: &std::path::Path,
     name: Option<&str>,
     params: &[String],
     consts: &[String],
 ) -> Result<Model, String> {
     let shown = file.display().to_string();
-    let src =
-        std::fs::read_to_string(file).map_err(|e| format!("error: cannot read {shown}: {e}"))?;
+    let src = crate::input::read(file, crate::input::MAX_MODEL_BYTES, "model file")?;
     let sizes = parse_consts(consts)?;
     let models = servo_model::compile_source(&src, &sizes).map_err(|d| d.render(&shown, &src))?;
     let model = match name {
@@ -133,7 +132,12 @@ pub fn parse_consts(consts: &[String]) -> Result<HashMap<String, i64>, String> {
             .trim()
             .parse()
             .map_err(|_| format!("error: `--const {c}`: `{v}` is not an integer"))?;
-        sizes.insert(k.trim().to_owned(), v);
+        if sizes.insert(k.trim().to_owned(), v).is_some() {
+            return Err(format!(
+                "error: `--const {c}`: the size `{}` is given twice",
+                k.trim()
+            ));
+        }
     }
     Ok(sizes)
 }

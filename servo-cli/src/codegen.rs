@@ -21,9 +21,14 @@ pub struct Args {
 
 /// Run the command; `Err` carries the whole message for stderr.
 pub fn run(args: &Args) -> Result<(), String> {
+    if let Some(p) = &args.output {
+        crate::output::check_paths(
+            &[("model file", args.file.as_path())],
+            &[("-o", p.as_path())],
+        )?;
+    }
     let shown = args.file.display().to_string();
-    let src = std::fs::read_to_string(&args.file)
-        .map_err(|e| format!("error: cannot read {shown}: {e}"))?;
+    let src = crate::input::read(&args.file, crate::input::MAX_MODEL_BYTES, "model file")?;
     let sizes = crate::analyze::parse_consts(&args.consts)?;
     let mut models =
         servo_model::compile_source(&src, &sizes).map_err(|d| d.render(&shown, &src))?;
@@ -40,9 +45,9 @@ pub fn run(args: &Args) -> Result<(), String> {
     );
     match &args.output {
         None => {
-            print!("{header}{code}");
+            crate::output::to_stdout(&format!("{header}{code}"))?;
             Ok(())
         }
-        Some(path) => crate::write_atomically(path, &format!("{header}{code}")),
+        Some(path) => crate::output::write(path, &format!("{header}{code}")),
     }
 }

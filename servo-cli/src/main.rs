@@ -3,10 +3,34 @@
 //! servo-model pipeline and the servo-runtime integrators, and formats their results; it
 //! never touches the CAS.
 
+// stderr carries notes, warnings and the summary. With stderr closed (`servo paper 2>&1 |
+// head -1`) there is nobody to tell, and the standard macros would panic (exit status 101)
+// in the middle of a run that can still finish its files: these write and ignore errors.
+// Defined before the modules, they replace the standard ones in all of them.
+macro_rules! eprintln {
+    () => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr());
+    }};
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($arg)*);
+    }};
+}
+
+macro_rules! eprint {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = write!(std::io::stderr(), $($arg)*);
+    }};
+}
+
 mod analyze;
 mod checks;
 mod codegen;
 mod forward;
+mod input;
+mod output;
 mod paper;
 mod plot;
 mod reference;
@@ -57,30 +81,8 @@ impl From<String> for Failure {
     }
 }
 
-/// Write `text` to `path` through a temporary file in the same directory and a rename, so a
-/// failure never leaves a partial file behind.
-pub fn write_atomically(path: &std::path::Path, text: &str) -> Result<(), String> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(std::path::Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    // A failed write (disk full) leaves no half-written temporary behind.
-    std::fs::write(&tmp, text).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        format!("error: cannot write {}: {e}", path.display())
-    })?;
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        format!("error: cannot write {}: {e}", path.display())
-    })
-}
-
 fn main() -> ExitCode {
+    output::install_signal_cleanup();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Analyze(args) => analyze::run(&args).map_err(Failure::Error),
@@ -94,9 +96,12 @@ fn main() -> ExitCode {
         Err(Failure::Error(message)) => (message, ExitCode::FAILURE),
         Err(Failure::Check(message)) => (message, ExitCode::from(3)),
     };
-    eprint!("{message}");
-    if !message.ends_with('\n') {
-        eprintln!();
+    // An empty message is a quiet end (`output::QUIET`: the reader of stdout went away).
+    if !message.is_empty() {
+        eprint!("{message}");
+        if !message.ends_with('\n') {
+            eprintln!();
+        }
     }
     status
 }

@@ -110,7 +110,7 @@ pub fn run(args: &Args) -> Result<(), String> {
         );
     }
     let path = p.path("report.md");
-    crate::write_atomically(&path, &p.report)?;
+    crate::output::write(&path, &p.report)?;
     eprintln!(
         "wrote {} and the figures in {} ({:.1} s)",
         path.display(),

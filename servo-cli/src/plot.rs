@@ -113,7 +113,7 @@ pub fn write_svg(path: &std::path::Path, title: &str, panels: &[Panel]) -> Resul
         }
         root.present().map_err(|e| fail(&e))?;
     }
-    crate::write_atomically(path, &svg)
+    crate::output::write(path, &svg)
 }
 
 /// How a series of a log–log plot is drawn: its colour, whether its line is dashed, and its
@@ -262,7 +262,7 @@ pub fn write_loglog_styled(
         }
         root.present().map_err(|e| fail(&e))?;
     }
-    crate::write_atomically(path, &svg)
+    crate::output::write(path, &svg)
 }
 
 /// Points in a plane (a root locus): each series as markers joined in order.
@@ -329,5 +329,5 @@ pub fn write_xy_svg(
             .map_err(|e| fail(&e))?;
         root.present().map_err(|e| fail(&e))?;
     }
-    crate::write_atomically(path, &svg)
+    crate::output::write(path, &svg)
 }

@@ -139,6 +139,12 @@ pub fn compile(spec: &Spec, order: usize) -> Result<Reference, String> {
     })
 }
 
+/// The samples' file of a `@file.csv[:column]` reference.
+pub fn sample_file(spec: &Spec) -> Option<std::path::PathBuf> {
+    let file = spec.text.strip_prefix('@')?;
+    Some(split_file(file).0.into())
+}
+
 /// `path` or `path:column`: a name that is a file is the path whole (it may contain `:`);
 /// otherwise the text after the last `:` is the column.
 fn split_file(file: &str) -> (&str, Option<&str>) {

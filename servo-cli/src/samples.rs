@@ -40,23 +40,23 @@ impl SampledReference {
         order: usize,
         tau: Option<f64>,
     ) -> Result<SampledReference, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {path}: {e}"))?;
-        let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
-        let csv = Csv::parse(text, path)
+        let text = crate::input::read(
+            std::path::Path::new(path),
+            crate::input::MAX_CSV_BYTES,
+            "CSV file",
+        )
+        .map_err(|e| e.strip_prefix("error: ").map_or(e.clone(), str::to_owned))?;
+        let csv = Csv::parse(&text, path)
             .map_err(|e| e.strip_prefix("error: ").map_or(e.clone(), str::to_owned))?;
         let name = column.unwrap_or(default_column);
+        // Csv::parse refuses a column name that appears twice.
         let find = |wanted: &str| -> Result<usize, String> {
-            let at: Vec<usize> = (0..csv.header.len())
-                .filter(|&c| csv.header[c] == wanted)
-                .collect();
-            match at.as_slice() {
-                [c] => Ok(*c),
-                [] => Err(format!(
+            csv.column(wanted).ok_or_else(|| {
+                format!(
                     "{path} has no column `{wanted}` (its columns: {})",
                     csv.header.join(", ")
-                )),
-                _ => Err(format!("{path} has {} columns named `{wanted}`", at.len())),
-            }
+                )
+            })
         };
         let (tc, vc) = (find("t")?, find(name)?);
         if csv.rows.len() < 2 {

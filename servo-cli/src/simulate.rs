@@ -16,7 +16,7 @@ pub struct Args {
     /// A CSV with a `t` column and one column per input (e.g. `servo solve --out`).
     #[arg(long)]
     inputs: PathBuf,
-    /// Radau IIA steps per sample interval.
+    /// Radau IIA steps per sample interval (1 to 1000).
     #[arg(long, default_value_t = 4)]
     substeps: usize,
     /// Override a parameter.
@@ -42,15 +42,32 @@ pub struct Csv {
 }
 
 impl Csv {
-    /// Parse; every field must be a number.
+    /// Parse; every field must be a number. Fields may be quoted (`"F"`, as spreadsheets
+    /// write them); a column name that appears twice is an error (which one would be read?).
     pub fn parse(text: &str, shown: &str) -> Result<Csv, String> {
+        let unquote = |s: &str| {
+            let s = s.trim();
+            s.strip_prefix('"')
+                .and_then(|r| r.strip_suffix('"'))
+                .unwrap_or(s)
+                .to_owned()
+        };
         let mut lines = text.lines();
         let header: Vec<String> = lines
             .next()
             .ok_or_else(|| format!("error: {shown} is empty"))?
             .split(',')
-            .map(|s| s.trim().to_owned())
+            .map(unquote)
             .collect();
+        for (i, h) in header.iter().enumerate() {
+            if let Some(j) = header[..i].iter().position(|g| g == h) {
+                return Err(format!(
+                    "error: {shown}:1: the column `{h}` appears twice (columns {} and {})",
+                    j + 1,
+                    i + 1
+                ));
+            }
+        }
         let mut rows = Vec::new();
         for (i, line) in lines.enumerate() {
             if line.trim().is_empty() {
@@ -58,7 +75,8 @@ impl Csv {
             }
             let mut row = Vec::new();
             for (c, x) in line.split(',').enumerate() {
-                let v = x.trim().parse::<f64>().map_err(|_| {
+                let x = unquote(x);
+                let v = x.parse::<f64>().map_err(|_| {
                     let column = header.get(c).map_or("beyond the header", String::as_str);
                     format!(
                         "error: {shown}:{}: `{}` (column {column}) is not a number",
@@ -87,8 +105,34 @@ impl Csv {
     }
 }
 
+/// The most Radau IIA steps per sample interval.
+const MAX_SUBSTEPS: usize = 1000;
+
+/// The most integration steps of one simulation (samples × substeps).
+const MAX_SIMULATION_STEPS: usize = 20_000_000;
+
 /// Run the command.
 pub fn run(args: &Args) -> Result<(), String> {
+    if !(1..=MAX_SUBSTEPS).contains(&args.substeps) {
+        return Err(format!(
+            "error: `--substeps {}`: the steps per sample interval must be 1 to {MAX_SUBSTEPS}",
+            args.substeps
+        ));
+    }
+    let mut outputs = Vec::new();
+    if let Some(p) = &args.out {
+        outputs.push(("--out", p.as_path()));
+    }
+    if let Some(p) = &args.plot {
+        outputs.push(("--plot", p.as_path()));
+    }
+    crate::output::check_paths(
+        &[
+            ("model file", args.file.as_path()),
+            ("inputs file", args.inputs.as_path()),
+        ],
+        &outputs,
+    )?;
     let model = crate::analyze::load(
         &args.file,
         args.model.as_deref(),
@@ -96,14 +140,21 @@ pub fn run(args: &Args) -> Result<(), String> {
         &args.consts,
     )?;
     let shown = args.inputs.display().to_string();
-    let text = std::fs::read_to_string(&args.inputs)
-        .map_err(|e| format!("error: cannot read {shown}: {e}"))?;
+    let text = crate::input::read(&args.inputs, crate::input::MAX_CSV_BYTES, "CSV file")?;
     let csv = Csv::parse(&text, &shown)?;
+    let total = csv.rows.len().saturating_mul(args.substeps);
+    if total > MAX_SIMULATION_STEPS {
+        return Err(format!(
+            "error: {} samples × `--substeps {}` are {total} steps, above the limit of {MAX_SIMULATION_STEPS}: take fewer substeps",
+            csv.rows.len(),
+            args.substeps
+        ));
+    }
     let (sim, error) = crate::forward::simulate_table(
         &model,
         &csv,
         &shown,
-        args.substeps.max(1),
+        args.substeps,
         crate::forward::Interpolation::Linear,
     )?;
     let mut out = String::new();
@@ -126,8 +177,8 @@ pub fn run(args: &Args) -> Result<(), String> {
         }
     }
     match &args.out {
-        Some(p) => crate::write_atomically(p, &out)?,
-        None => print!("{out}"),
+        Some(p) => crate::output::write(p, &out)?,
+        None => crate::output::to_stdout(&out)?,
     }
     if let Some(path) = &args.plot {
         let pick = |names: &[String], offset: usize| -> Vec<(String, Vec<(f64, f64)>)> {

@@ -116,6 +116,13 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     if !(args.dt > 0.0 && args.dt.is_finite()) {
         return Err(format!("error: `--dt {}`: the step size must be positive", args.dt).into());
     }
+    if args.newton_max_iter == 0 {
+        return Err(
+            "error: `--newton-max-iter 0`: Newton's method needs at least one iteration per step"
+                .to_owned()
+                .into(),
+        );
+    }
     // NaN compares false: a NaN tolerance would accept every Newton iterate.
     for (option, value, what) in [
         ("--newton-tol", args.newton_tol, "the Newton tolerance"),
@@ -141,6 +148,19 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         .into());
     }
     let mut specs = reference::parse_specs(&model, &args.trajectories)?;
+    // Nothing is computed toward an output that would overwrite an input or another output.
+    let samples: Vec<std::path::PathBuf> =
+        specs.iter().filter_map(reference::sample_file).collect();
+    let mut inputs = vec![("model file", args.file.as_path())];
+    inputs.extend(samples.iter().map(|p| ("samples file", p.as_path())));
+    let mut outputs = Vec::new();
+    if let Some(p) = &args.out {
+        outputs.push(("--out", p.as_path()));
+    }
+    if let Some(p) = &args.plot {
+        outputs.push(("--plot", p.as_path()));
+    }
+    crate::output::check_paths(&inputs, &outputs)?;
     for s in &mut specs {
         s.filter_tau = args.filter_tau;
     }
@@ -195,6 +215,16 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             )
             .into());
         }
+    }
+    let ratio = (t_end - t0) / args.dt;
+    if ratio > MAX_STEPS as f64 {
+        return Err(format!(
+            "error: `--dt {}` from t = {} to {} is {ratio:.3e} steps, above the limit of {MAX_STEPS} (every row is kept for the checks): take a larger step or a shorter run",
+            args.dt,
+            time(t0),
+            time(t_end)
+        )
+        .into());
     }
     let (steps, on_grid) = grid_steps(t0, t_end, args.dt);
     if steps == 0 {
@@ -270,7 +300,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let dae = servo_model::backend::tape::build(&compiled);
     let table = Table::new(&compiled);
     let options = NewtonOptions {
-        max_iterations: args.newton_max_iter.max(1),
+        max_iterations: args.newton_max_iter,
         tolerance: args.newton_tol,
     };
     // `Schedule::until` rounds the step count to the nearest integer, which can end the run
@@ -373,11 +403,31 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     };
     if let Err(e) = solved {
         finish(args, &csv)?;
+        // The plot shows the rows kept, so no plot of an earlier run stays beside them.
+        if let Some(path) = &args.plot {
+            let table = crate::simulate::Csv::parse(&csv, "the solution")?;
+            plot_solution(path, &model, &table, &trajectories)?;
+        }
         return Err(failed_step(&e, &schedule, rows).into());
     }
     finish(args, &csv)?;
     let constraints = monitor.report(args.verify_tol);
-    let failures = check_written(args, &model, &csv, &constraints, &trajectories)?;
+    let mut failures = check_written(args, &model, &csv, &constraints, &trajectories)?;
+    // Newton accepts an iterate by its weighted update and backward error, which a step of
+    // a very high-index form can meet with unknowns of 1e24 and a residual of 1e9: no
+    // residual that many orders above the tolerance is a solution.
+    // (Linear implicit Euler makes one update by definition: its residual is the
+    // linearization's, not a Newton solve's.)
+    let newton_limit = NEWTON_RESIDUAL_FACTOR * args.newton_tol;
+    if method != Method::LinearImplicitEuler
+        && (newton_worst > newton_limit || newton_worst.is_nan())
+    {
+        failures.push(format!(
+            "the Newton residual reached {newton_worst:.3e} at t = {}, more than {NEWTON_RESIDUAL_FACTOR:e} times the Newton tolerance {:e}: the steps met the tolerance only relative to unknowns that large, so the solution is not to be trusted (a form of lower index, e.g. `--formulation extended`, or a larger step may solve it)",
+            time(newton_at),
+            args.newton_tol
+        ));
+    }
     let largest_newton = if newton_worst == 0.0 {
         format!("{newton_worst:.3e}")
     } else {
@@ -455,6 +505,15 @@ pub(crate) fn conclude(args: &Args, failures: &[String], rows: usize) -> Result<
     ));
     Err(Failure::Check(message.join("\n")))
 }
+
+/// How far above the Newton tolerance an accepted step's residual max |F_i| may be before
+/// the solve's check fails (the solves of `models/` stay below 1e-9 at the default 1e-10,
+/// a garbage one of the 10-mass chain's index-21 form reached 3e9).
+const NEWTON_RESIDUAL_FACTOR: f64 = 1e6;
+
+/// The most steps a solve takes (rows, and stable inversion's window): every row is kept
+/// for the checks (about 100 bytes of CSV each), so the bound bounds the memory.
+pub(crate) const MAX_STEPS: usize = 2_000_000;
 
 /// How many switches of the dummy derivatives get a note of their own on stderr.
 const MAX_SWITCH_NOTES: usize = 20;
@@ -583,11 +642,8 @@ fn check_zero_dynamics(a: &servo_model::Analysis, allow_unstable: bool) -> Resul
 
 pub(crate) fn finish(args: &Args, csv: &str) -> Result<(), String> {
     match &args.out {
-        Some(p) => crate::write_atomically(p, csv),
-        None => {
-            print!("{csv}");
-            Ok(())
-        }
+        Some(p) => crate::output::write(p, csv),
+        None => crate::output::to_stdout(csv),
     }
 }
 

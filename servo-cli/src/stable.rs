@@ -13,6 +13,9 @@ use crate::solve::{
     Args, Table, check_finite, check_written, conclude, finish, largest_constraint,
 };
 
+/// The most numbers the window's Newton matrix may hold (800 MB).
+const MAX_BAND: f64 = 1e8;
+
 /// The neglected tail's size the default windows aim at, relative to the input's range.
 pub const TAIL: f64 = 1e-6;
 
@@ -151,9 +154,10 @@ pub fn solve(
         );
     }
     let total = before + motion as f64 + after;
-    if !(total.is_finite() && total < 1e8) {
+    if !(total.is_finite() && total <= crate::solve::MAX_STEPS as f64) {
         return Err(format!(
-            "error: the window of {total:e} steps (pre-actuation {pre}, post-actuation {post}, dt = {dt}) is too long"
+            "error: the window of {total:.3e} steps (pre-actuation {pre}, post-actuation {post}, dt = {dt}) is above the limit of {} steps: take a larger step or a shorter window",
+            crate::solve::MAX_STEPS
         )
         .into());
     }
@@ -165,6 +169,16 @@ pub fn solve(
     let compiled = servo_model::compile(model, FormulationKind::Extended)
         .map_err(|e| format!("error: --stable-inversion needs the extended form: {e}"))?;
     let mut dae = servo_model::backend::tape::build(&compiled);
+    // The window's banded Newton matrix: (steps + 1) n rows of 6n + 1 numbers.
+    let n = dae.dimension();
+    let band = (steps as f64 + 1.0) * n as f64 * (6 * n + 1) as f64;
+    if band > MAX_BAND {
+        return Err(format!(
+            "error: the window's Newton matrix would hold {band:.3e} numbers ({} steps, {n} unknowns), above the limit of {MAX_BAND:e}: take a larger step or a shorter window",
+            steps + 1
+        )
+        .into());
+    }
     let orders = compiled.reference_orders.clone();
     let trajectories = specs
         .iter()
@@ -192,7 +206,7 @@ pub fn solve(
         }
     }
     let options = NewtonOptions {
-        max_iterations: args.newton_max_iter.max(1),
+        max_iterations: args.newton_max_iter,
         tolerance: args.newton_tol,
     };
     let window = Window { t_start, dt, steps };

@@ -226,11 +226,30 @@ fn check_printed(case: &Case, expected: &Expected, printed: &Printed) -> Option<
             if let Some(wrong) = expected.check_message(message) {
                 return Some(wrong);
             }
-            let quoted = format!("  | {}", case.source_line(expected.line));
+            let line = case.source_line(expected.line);
             let caret = printed.context.get(1).and_then(|c| c.strip_prefix("  | "));
+            // A line longer than the 500 characters an error shows is quoted as a window,
+            // `…` for what is cut, with the caret under the same character.
+            let full = (format!("  | {line}"), expected.column - 1);
+            let (quoted, spaces) = match printed
+                .context
+                .first()
+                .and_then(|q| q.strip_prefix("  | …"))
+            {
+                Some(window) if line.chars().count() > 500 => {
+                    let window = window.strip_suffix('…').unwrap_or(window);
+                    match line.find(window).map(|b| line[..b].chars().count()) {
+                        Some(start) if window.chars().count() == 500 && start < expected.column => {
+                            (printed.context[0].clone(), expected.column - start)
+                        }
+                        _ => full,
+                    }
+                }
+                _ => full,
+            };
             let caret_at_column = caret.is_some_and(|c| {
                 let marks = c.trim_start_matches(' ');
-                c.len() - marks.len() == expected.column - 1
+                c.chars().count() - marks.chars().count() == spaces
                     && !marks.is_empty()
                     && marks.chars().all(|m| m == '^')
             });

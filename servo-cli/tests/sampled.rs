@@ -195,7 +195,7 @@ fn bad_sample_files_are_errors_that_write_nothing() {
         (
             write_samples(&dir, "twice.csv", "t,z,z\n0,0,0\n0.01,0,0\n"),
             vec![],
-            "has 2 columns named `z`",
+            "the column `z` appears twice (columns 2 and 3)",
         ),
         (
             write_samples(&dir, "one.csv", "t,z\n0,0\n"),

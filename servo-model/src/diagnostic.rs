@@ -43,15 +43,34 @@ impl Diagnostic {
                     1
                 }
             };
-            out.push_str(&format!(
-                "  | {text}\n  | {}{}\n",
-                " ".repeat(column - 1),
-                "^".repeat(width)
-            ));
+            let chars: Vec<char> = text.chars().collect();
+            if chars.len() <= CONTEXT {
+                out.push_str(&format!(
+                    "  | {text}\n  | {}{}\n",
+                    " ".repeat(column - 1),
+                    "^".repeat(width)
+                ));
+            } else {
+                // A long line (a generated one-line model) shows a window around the column.
+                let at = (column - 1).min(chars.len());
+                let from = at.saturating_sub(CONTEXT / 3).min(chars.len() - CONTEXT);
+                let to = from + CONTEXT;
+                let shown: String = chars[from..to].iter().collect();
+                let before = if from > 0 { "…" } else { "" };
+                let after = if to < chars.len() { "…" } else { "" };
+                out.push_str(&format!(
+                    "  | {before}{shown}{after}\n  | {}{}\n",
+                    " ".repeat(at - from + usize::from(from > 0)),
+                    "^".repeat(width.min(to.saturating_sub(at)).max(1))
+                ));
+            }
         }
         out
     }
 }
+
+/// The most characters of a source line an error shows.
+const CONTEXT: usize = 500;
 
 impl fmt::Display for Diagnostic {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {

@@ -241,8 +241,9 @@ fn expand_inline(input: TokenStream) -> TokenStream {
         }
     };
     let mut out = TokenStream::new();
-    for ast in &asts {
-        match crate::front::lower(ast, &HashMap::new()) {
+    for (i, ast) in asts.iter().enumerate() {
+        let duplicate = asts[..i].iter().any(|a| a.name == ast.name);
+        match crate::front::lower_in_file(&asts, i, &HashMap::new()) {
             Ok(m) => match crate::pipeline::emit(&m, &source) {
                 Ok(items) => out.extend(items),
                 Err(e) => {
@@ -252,7 +253,10 @@ fn expand_inline(input: TokenStream) -> TokenStream {
             },
             Err(d) => {
                 out.extend(errors(&d));
-                out.extend(stub::for_ast(ast, None));
+                // A second model of a name: the first defines the names already.
+                if !duplicate {
+                    out.extend(stub::for_ast(ast, None));
+                }
             }
         }
     }

@@ -34,8 +34,8 @@ pub fn compile_source(src: &str, consts: &HashMap<String, i64>) -> Result<Vec<Mo
     let asts = parser::parse_source(src)?;
     let mut out = Vec::new();
     let mut diags = Diagnostics::default();
-    for ast in &asts {
-        match lower(ast, consts) {
+    for i in 0..asts.len() {
+        match lower_in_file(&asts, i, consts) {
             Ok(m) => out.push(m),
             Err(d) => diags.0.extend(d.0),
         }
@@ -45,6 +45,43 @@ pub fn compile_source(src: &str, consts: &HashMap<String, i64>) -> Result<Vec<Mo
     } else {
         Err(diags)
     }
+}
+
+/// Lower model `i` of a file's `asts`, with the rules of a file: a name an earlier model
+/// has is an error (two types of one name in generated code), and so is a model that
+/// declares neither coordinates nor states (nothing to move).
+pub fn lower_in_file(
+    asts: &[ModelAst],
+    i: usize,
+    consts: &HashMap<String, i64>,
+) -> Result<Model, Diagnostics> {
+    let ast = &asts[i];
+    let mut diags = Diagnostics::default();
+    if let Some(first) = asts[..i].iter().find(|a| a.name == ast.name) {
+        let at = first.name.span().start();
+        diags.push(
+            ast.name.span(),
+            format!(
+                "a second model named `{}`: the first is at line {}, column {}; model names must differ within a file",
+                ast.name,
+                at.line,
+                at.column + 1
+            ),
+        );
+        return Err(diags);
+    }
+    let m = lower(ast, consts)?;
+    if m.coordinates().is_empty() && m.states().is_empty() {
+        diags.push(
+            ast.name.span(),
+            format!(
+                "model `{}` declares no coordinates and no states: there is nothing to move or to analyse",
+                ast.name
+            ),
+        );
+        return Err(diags);
+    }
+    Ok(m)
 }
 
 /// Lower one model. `consts` overrides `const` sizes by name (`--const f=8`); an override

@@ -1,0 +1,249 @@
+//! Where results go, written so that nothing is lost or destroyed:
+//!
+//! - **stdout**: a write error is an error (a full disk: `error: cannot write to stdout`),
+//!   and a closed pipe (`servo analyze --json | head`) ends the command quietly (the error
+//!   [`QUIET`], which `main` does not print), never a panic;
+//! - **a regular file**: written to a temporary file beside it and renamed into place, so a
+//!   failure (or a signal, see [`TempGuard`]) leaves the old file whole; the new file keeps
+//!   the old one's permissions and, where allowed, its owner; a file with other hard links is
+//!   rewritten in place instead, so the links keep seeing it;
+//! - **a symbolic link**: the file it points to is written, the link stays;
+//! - **a special file** (`/dev/null`, `/dev/stdout`, a FIFO): written directly, never
+//!   replaced by a regular file;
+//! - `-`: stdout.
+//!
+//! [`check_paths`] refuses, before any work, an output that is the same file as an input or
+//! as another output.
+
+use std::ffi::CString;
+use std::fs;
+use std::io::{ErrorKind, Write};
+use std::os::unix::ffi::OsStrExt;
+use std::os::unix::fs::{MetadataExt, PermissionsExt};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicPtr, Ordering};
+
+/// The error of a command whose reader went away (a closed pipe): exit status 1, no message.
+pub const QUIET: &str = "";
+
+/// Write `text` to stdout.
+pub fn to_stdout(text: &str) -> Result<(), String> {
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes())
+        .and_then(|()| out.flush())
+        .map_err(|e| match e.kind() {
+            ErrorKind::BrokenPipe => QUIET.to_owned(),
+            _ => format!("error: cannot write to stdout: {e}"),
+        })
+}
+
+/// Whether `path` means stdout.
+pub fn is_stdout(path: &Path) -> bool {
+    path.as_os_str() == "-"
+}
+
+/// The identity of an existing file (device and inode), following symbolic links.
+fn identity(path: &Path) -> Option<(u64, u64)> {
+    fs::metadata(path).ok().map(|m| (m.dev(), m.ino()))
+}
+
+/// Where a path that may not exist yet would be: its parent canonicalized, then its name.
+fn location(path: &Path) -> Option<PathBuf> {
+    if let Ok(p) = fs::canonicalize(path) {
+        return Some(p);
+    }
+    let parent = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    Some(fs::canonicalize(parent).ok()?.join(path.file_name()?))
+}
+
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (identity(a), identity(b)) {
+        (Some(x), Some(y)) => x == y,
+        _ => location(a).is_some_and(|l| Some(l) == location(b)),
+    }
+}
+
+/// Refuse outputs that would overwrite an input or each other (`--out m.servo`,
+/// `--out x --plot x`), and more than one output on stdout. `inputs` and `outputs` pair each
+/// path with the option that named it. Special files (`/dev/null`) may be named twice.
+pub fn check_paths(inputs: &[(&str, &Path)], outputs: &[(&str, &Path)]) -> Result<(), String> {
+    for (i, (option, out)) in outputs.iter().enumerate() {
+        if is_stdout(out) {
+            if let Some((other, _)) = outputs[..i].iter().find(|(_, o)| is_stdout(o)) {
+                return Err(format!(
+                    "error: `{other} -` and `{option} -` both write to stdout"
+                ));
+            }
+            continue;
+        }
+        for (what, input) in inputs {
+            if same_file(out, input) {
+                return Err(format!(
+                    "error: `{option} {}` is the {what} {} itself: it would be overwritten, so nothing was done",
+                    out.display(),
+                    input.display()
+                ));
+            }
+        }
+        let special = fs::metadata(out).is_ok_and(|m| !m.is_file());
+        if let Some((other, _)) = outputs[..i]
+            .iter()
+            .find(|(_, o)| !is_stdout(o) && !special && same_file(o, out))
+        {
+            return Err(format!(
+                "error: `{other}` and `{option}` name the same file {}: one would overwrite the other, so nothing was done",
+                out.display()
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The temporary file being written, for the signal handler (null when there is none).
+static TEMPORARY: AtomicPtr<libc::c_char> = AtomicPtr::new(std::ptr::null_mut());
+
+/// Remove the registered temporary file, then die of the signal as if unhandled.
+extern "C" fn on_signal(signal: libc::c_int) {
+    let p = TEMPORARY.swap(std::ptr::null_mut(), Ordering::SeqCst);
+    // SAFETY: unlink, signal and raise are async-signal-safe; `p` is a CString leaked by
+    // `TempGuard::new` and reclaimed only after it is swapped out of TEMPORARY.
+    unsafe {
+        if !p.is_null() {
+            libc::unlink(p);
+        }
+        libc::signal(signal, libc::SIG_DFL);
+        libc::raise(signal);
+    }
+}
+
+/// Install [`on_signal`] for SIGINT, SIGTERM and SIGHUP (once, at start).
+pub fn install_signal_cleanup() {
+    for signal in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
+        // SAFETY: the handler only calls async-signal-safe functions.
+        unsafe {
+            libc::signal(signal, on_signal as *const () as libc::sighandler_t);
+        }
+    }
+}
+
+/// A temporary file registered for removal on a signal while it exists; dropping the guard
+/// unregisters it (and removes the file unless it was renamed into place).
+struct TempGuard {
+    path: PathBuf,
+    raw: *mut libc::c_char,
+    kept: bool,
+}
+
+impl TempGuard {
+    fn new(path: PathBuf) -> TempGuard {
+        let raw = CString::new(path.as_os_str().as_bytes())
+            .map(CString::into_raw)
+            .unwrap_or(std::ptr::null_mut());
+        TEMPORARY.store(raw, Ordering::SeqCst);
+        TempGuard {
+            path,
+            raw,
+            kept: false,
+        }
+    }
+}
+
+impl Drop for TempGuard {
+    fn drop(&mut self) {
+        let registered = TEMPORARY.swap(std::ptr::null_mut(), Ordering::SeqCst);
+        if !self.kept {
+            let _ = fs::remove_file(&self.path);
+        }
+        if !self.raw.is_null() && registered == self.raw {
+            // SAFETY: `raw` came from CString::into_raw and is no longer registered.
+            drop(unsafe { CString::from_raw(self.raw) });
+        }
+    }
+}
+
+/// Write `text` to `path` as the module documentation says.
+pub fn write(path: &Path, text: &str) -> Result<(), String> {
+    if is_stdout(path) {
+        return to_stdout(text);
+    }
+    let fail = |e: std::io::Error| format!("error: cannot write {}: {e}", path.display());
+    // A symbolic link: write what it points to (a dangling one: create its target).
+    let mut target = path.to_path_buf();
+    for _ in 0..40 {
+        match fs::symlink_metadata(&target) {
+            Ok(m) if m.file_type().is_symlink() => {
+                let link = fs::read_link(&target).map_err(fail)?;
+                target = match target.parent() {
+                    Some(parent) if link.is_relative() => parent.join(link),
+                    _ => link,
+                };
+            }
+            _ => break,
+        }
+    }
+    match fs::metadata(&target) {
+        Ok(m) if m.is_dir() => Err(format!(
+            "error: cannot write {}: it is a directory",
+            path.display()
+        )),
+        Ok(m) if !m.is_file() => {
+            // A device or a FIFO: write to it, never replace it.
+            let mut f = fs::OpenOptions::new()
+                .write(true)
+                .open(&target)
+                .map_err(fail)?;
+            f.write_all(text.as_bytes())
+                .and_then(|()| f.flush())
+                .map_err(fail)
+        }
+        Ok(m) if m.nlink() > 1 => {
+            // Other hard links must keep seeing the file: rewrite it in place.
+            let mut f = fs::OpenOptions::new()
+                .write(true)
+                .truncate(true)
+                .open(&target)
+                .map_err(fail)?;
+            f.write_all(text.as_bytes())
+                .and_then(|()| f.flush())
+                .map_err(fail)
+        }
+        Ok(m) => replace(&target, text, Some(&m)).map_err(fail),
+        Err(_) => replace(&target, text, None).map_err(fail),
+    }
+}
+
+/// Write a temporary file beside `target` and rename it over `target`, with the old file's
+/// mode and owner when there is one.
+fn replace(target: &Path, text: &str, old: Option<&fs::Metadata>) -> std::io::Result<()> {
+    let dir = target
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = target
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
+    // A temporary left by a killed run of the same process id is stale.
+    let _ = fs::remove_file(&tmp);
+    let mut guard = TempGuard::new(tmp.clone());
+    let mut f = fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&tmp)?;
+    f.write_all(text.as_bytes())?;
+    f.flush()?;
+    if let Some(m) = old {
+        f.set_permissions(fs::Permissions::from_mode(m.mode()))?;
+        // Only root may give a file away; others keep their own ownership, as the old file
+        // (theirs) had.
+        let _ = std::os::unix::fs::fchown(&f, Some(m.uid()), Some(m.gid()));
+    }
+    drop(f);
+    fs::rename(&tmp, target)?;
+    guard.kept = true;
+    Ok(())
+}
