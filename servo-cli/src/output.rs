@@ -170,21 +170,8 @@ pub fn write(path: &Path, text: &str) -> Result<(), String> {
         return to_stdout(text);
     }
     let fail = |e: std::io::Error| format!("error: cannot write {}: {e}", path.display());
-    // A symbolic link: write what it points to (a dangling one: create its target).
-    let mut target = path.to_path_buf();
-    for _ in 0..40 {
-        match fs::symlink_metadata(&target) {
-            Ok(m) if m.file_type().is_symlink() => {
-                let link = fs::read_link(&target).map_err(fail)?;
-                target = match target.parent() {
-                    Some(parent) if link.is_relative() => parent.join(link),
-                    _ => link,
-                };
-            }
-            _ => break,
-        }
-    }
-    match fs::metadata(&target) {
+    // The file the path ends at, symbolic links followed (`/dev/stdout` → a pipe).
+    match fs::metadata(path) {
         Ok(m) if m.is_dir() => Err(format!(
             "error: cannot write {}: it is a directory",
             path.display()
@@ -193,7 +180,7 @@ pub fn write(path: &Path, text: &str) -> Result<(), String> {
             // A device or a FIFO: write to it, never replace it.
             let mut f = fs::OpenOptions::new()
                 .write(true)
-                .open(&target)
+                .open(path)
                 .map_err(fail)?;
             f.write_all(text.as_bytes())
                 .and_then(|()| f.flush())
@@ -204,14 +191,34 @@ pub fn write(path: &Path, text: &str) -> Result<(), String> {
             let mut f = fs::OpenOptions::new()
                 .write(true)
                 .truncate(true)
-                .open(&target)
+                .open(path)
                 .map_err(fail)?;
             f.write_all(text.as_bytes())
                 .and_then(|()| f.flush())
                 .map_err(fail)
         }
-        Ok(m) => replace(&target, text, Some(&m)).map_err(fail),
-        Err(_) => replace(&target, text, None).map_err(fail),
+        Ok(m) => {
+            // Through a symbolic link, the file it points to is replaced; the link stays.
+            let target = fs::canonicalize(path).map_err(fail)?;
+            replace(&target, text, Some(&m)).map_err(fail)
+        }
+        Err(_) => {
+            // A new file, or a dangling link: create what the link names.
+            let mut target = path.to_path_buf();
+            for _ in 0..40 {
+                match fs::symlink_metadata(&target) {
+                    Ok(m) if m.file_type().is_symlink() => {
+                        let link = fs::read_link(&target).map_err(fail)?;
+                        target = match target.parent() {
+                            Some(parent) if link.is_relative() => parent.join(link),
+                            _ => link,
+                        };
+                    }
+                    _ => break,
+                }
+            }
+            replace(&target, text, None).map_err(fail)
+        }
     }
 }
 

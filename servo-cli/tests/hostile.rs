@@ -277,6 +277,20 @@ fn outputs_keep_links_modes_and_special_files() {
     solve_to(&fifo);
     assert!(reader.join().unwrap().starts_with("t,"));
     assert!(std::fs::metadata(&fifo).unwrap().file_type().is_fifo());
+    // /dev/stdout into a pipe: written, not replaced.
+    let (ok, out, err) = servo(&[
+        "solve",
+        CAR,
+        "--traj",
+        TRAJ,
+        "--dt",
+        "0.01",
+        "--no-verify",
+        "--out",
+        "/dev/stdout",
+    ]);
+    assert!(ok, "{err}");
+    assert!(out.starts_with("t,"));
     // `-` is stdout, not a file named `-`.
     let (ok, out, err) = servo(&[
         "solve",
