@@ -166,65 +166,139 @@ impl Drop for TempGuard {
 
 /// Write `text` to `path` as the module documentation says.
 pub fn write(path: &Path, text: &str) -> Result<(), String> {
-    if is_stdout(path) {
-        return to_stdout(text);
-    }
-    let fail = |e: std::io::Error| format!("error: cannot write {}: {e}", path.display());
-    // The file the path ends at, symbolic links followed (`/dev/stdout` → a pipe).
-    match fs::metadata(path) {
-        Ok(m) if m.is_dir() => Err(format!(
-            "error: cannot write {}: it is a directory",
-            path.display()
-        )),
-        Ok(m) if !m.is_file() => {
-            // A device or a FIFO: write to it, never replace it.
-            let mut f = fs::OpenOptions::new()
-                .write(true)
-                .open(path)
-                .map_err(fail)?;
-            f.write_all(text.as_bytes())
-                .and_then(|()| f.flush())
-                .map_err(fail)
-        }
-        Ok(m) if m.nlink() > 1 => {
-            // Other hard links must keep seeing the file: rewrite it in place.
-            let mut f = fs::OpenOptions::new()
-                .write(true)
-                .truncate(true)
-                .open(path)
-                .map_err(fail)?;
-            f.write_all(text.as_bytes())
-                .and_then(|()| f.flush())
-                .map_err(fail)
-        }
-        Ok(m) => {
-            // Through a symbolic link, the file it points to is replaced; the link stays.
-            let target = fs::canonicalize(path).map_err(fail)?;
-            replace(&target, text, Some(&m)).map_err(fail)
-        }
-        Err(_) => {
-            // A new file, or a dangling link: create what the link names.
-            let mut target = path.to_path_buf();
-            for _ in 0..40 {
-                match fs::symlink_metadata(&target) {
-                    Ok(m) if m.file_type().is_symlink() => {
-                        let link = fs::read_link(&target).map_err(fail)?;
-                        target = match target.parent() {
-                            Some(parent) if link.is_relative() => parent.join(link),
-                            _ => link,
-                        };
-                    }
-                    _ => break,
-                }
+    let mut stream = Stream::open(Some(path))?;
+    stream.write(text)?;
+    stream.commit()
+}
+
+/// Where a stream's text goes.
+enum Sink {
+    Stdout(std::io::BufWriter<std::io::Stdout>),
+    /// A device, a FIFO, or a file with other hard links: written in place.
+    Direct(std::io::BufWriter<fs::File>),
+    /// A temporary file, renamed over `target` at commit, with `old`'s mode and owner.
+    Temporary {
+        file: std::io::BufWriter<fs::File>,
+        guard: TempGuard,
+        target: PathBuf,
+        old: Option<fs::Metadata>,
+    },
+}
+
+/// An output written piece by piece (a solve's rows as they are computed) and committed at
+/// the end: a regular file appears whole at [`Stream::commit`] and not at all without it.
+pub struct Stream {
+    sink: Sink,
+    shown: String,
+}
+
+impl Stream {
+    /// Open `path` (stdout for `None` or `-`) as the module documentation says.
+    pub fn open(path: Option<&Path>) -> Result<Stream, String> {
+        let Some(path) = path.filter(|p| !is_stdout(p)) else {
+            return Ok(Stream {
+                sink: Sink::Stdout(std::io::BufWriter::new(std::io::stdout())),
+                shown: "stdout".to_owned(),
+            });
+        };
+        let shown = path.display().to_string();
+        let fail = |e: std::io::Error| format!("error: cannot write {shown}: {e}");
+        // The file the path ends at, symbolic links followed (`/dev/stdout` → a pipe).
+        let sink = match fs::metadata(path) {
+            Ok(m) if m.is_dir() => {
+                return Err(format!("error: cannot write {shown}: it is a directory"));
             }
-            replace(&target, text, None).map_err(fail)
+            // A device or a FIFO: written to, never replaced.
+            Ok(m) if !m.is_file() => Sink::Direct(std::io::BufWriter::new(
+                fs::OpenOptions::new()
+                    .write(true)
+                    .open(path)
+                    .map_err(fail)?,
+            )),
+            // Other hard links must keep seeing the file: rewritten in place.
+            Ok(m) if m.nlink() > 1 => Sink::Direct(std::io::BufWriter::new(
+                fs::OpenOptions::new()
+                    .write(true)
+                    .truncate(true)
+                    .open(path)
+                    .map_err(fail)?,
+            )),
+            // Through a symbolic link the file it points to is replaced; the link stays.
+            Ok(m) => temporary(&fs::canonicalize(path).map_err(fail)?, Some(m)).map_err(fail)?,
+            Err(_) => {
+                // A new file, or a dangling link: create what the link names.
+                let mut target = path.to_path_buf();
+                for _ in 0..40 {
+                    match fs::symlink_metadata(&target) {
+                        Ok(m) if m.file_type().is_symlink() => {
+                            let link = fs::read_link(&target).map_err(fail)?;
+                            target = match target.parent() {
+                                Some(parent) if link.is_relative() => parent.join(link),
+                                _ => link,
+                            };
+                        }
+                        _ => break,
+                    }
+                }
+                temporary(&target, None).map_err(fail)?
+            }
+        };
+        Ok(Stream { sink, shown })
+    }
+
+    /// Append `text`.
+    pub fn write(&mut self, text: &str) -> Result<(), String> {
+        let r = match &mut self.sink {
+            Sink::Stdout(w) => w.write_all(text.as_bytes()),
+            Sink::Direct(w) => w.write_all(text.as_bytes()),
+            Sink::Temporary { file, .. } => file.write_all(text.as_bytes()),
+        };
+        r.map_err(|e| self.error(e))
+    }
+
+    fn error(&self, e: std::io::Error) -> String {
+        match (&self.sink, e.kind()) {
+            (Sink::Stdout(_), ErrorKind::BrokenPipe) => QUIET.to_owned(),
+            (Sink::Stdout(_), _) => format!("error: cannot write to stdout: {e}"),
+            _ => format!("error: cannot write {}: {e}", self.shown),
+        }
+    }
+
+    /// Finish: flush, and put a temporary file in place with the old file's mode and owner.
+    pub fn commit(self) -> Result<(), String> {
+        let shown = self.shown;
+        let fail = |e: std::io::Error| format!("error: cannot write {shown}: {e}");
+        match self.sink {
+            Sink::Stdout(mut w) => w.flush().map_err(|e| match e.kind() {
+                ErrorKind::BrokenPipe => QUIET.to_owned(),
+                _ => format!("error: cannot write to stdout: {e}"),
+            }),
+            Sink::Direct(mut w) => w.flush().map_err(fail),
+            Sink::Temporary {
+                file,
+                mut guard,
+                target,
+                old,
+            } => {
+                let f = file.into_inner().map_err(|e| fail(e.into_error()))?;
+                if let Some(m) = &old {
+                    f.set_permissions(fs::Permissions::from_mode(m.mode()))
+                        .map_err(fail)?;
+                    // Only root may give a file away; others keep their own ownership, as
+                    // the old file (theirs) had.
+                    let _ = std::os::unix::fs::fchown(&f, Some(m.uid()), Some(m.gid()));
+                }
+                drop(f);
+                fs::rename(&guard.path, &target).map_err(fail)?;
+                guard.kept = true;
+                Ok(())
+            }
         }
     }
 }
 
-/// Write a temporary file beside `target` and rename it over `target`, with the old file's
-/// mode and owner when there is one.
-fn replace(target: &Path, text: &str, old: Option<&fs::Metadata>) -> std::io::Result<()> {
+/// A temporary file beside `target`, registered for removal on a signal.
+fn temporary(target: &Path, old: Option<fs::Metadata>) -> std::io::Result<Sink> {
     let dir = target
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
@@ -236,21 +310,15 @@ fn replace(target: &Path, text: &str, old: Option<&fs::Metadata>) -> std::io::Re
     let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
     // A temporary left by a killed run of the same process id is stale.
     let _ = fs::remove_file(&tmp);
-    let mut guard = TempGuard::new(tmp.clone());
-    let mut f = fs::OpenOptions::new()
+    let guard = TempGuard::new(tmp.clone());
+    let file = fs::OpenOptions::new()
         .write(true)
         .create_new(true)
         .open(&tmp)?;
-    f.write_all(text.as_bytes())?;
-    f.flush()?;
-    if let Some(m) = old {
-        f.set_permissions(fs::Permissions::from_mode(m.mode()))?;
-        // Only root may give a file away; others keep their own ownership, as the old file
-        // (theirs) had.
-        let _ = std::os::unix::fs::fchown(&f, Some(m.uid()), Some(m.gid()));
-    }
-    drop(f);
-    fs::rename(&tmp, target)?;
-    guard.kept = true;
-    Ok(())
+    Ok(Sink::Temporary {
+        file: std::io::BufWriter::new(file),
+        guard,
+        target: target.to_path_buf(),
+        old,
+    })
 }

@@ -327,7 +327,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let n = dae.dimension();
     let mut k = vec![0.0; dae.known_len()];
     let mut newton_matrix = vec![0.0; n * n];
-    let mut csv = table.header(args.condition);
+    let mut csv = RowWriter::open(args, table.header(args.condition))?;
     let mut rows = 0usize;
     // The largest Newton residual max |F_i| and where; the most iterations of a step.
     let (mut newton_worst, mut newton_at, mut most_iterations) = (0.0f64, t0, 0);
@@ -394,7 +394,8 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             *zi = k[at];
         }
         monitor.record(t, &variables, &z_d);
-        table.row(&mut csv, t, &variables, iterations, residual, kappa);
+        table.row(csv.line(), t, &variables, iterations, residual, kappa);
+        csv.push();
         rows += 1;
     };
     let solved = match &start {
@@ -402,17 +403,16 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         None => servo_runtime::integrate(dae, &schedule, known, visit),
     };
     if let Err(e) = solved {
-        finish(args, &csv)?;
+        let table = csv.finish()?;
         // The plot shows the rows kept, so no plot of an earlier run stays beside them.
         if let Some(path) = &args.plot {
-            let table = crate::simulate::Csv::parse(&csv, "the solution")?;
             plot_solution(path, &model, &table, &trajectories)?;
         }
         return Err(failed_step(&e, &schedule, rows).into());
     }
-    finish(args, &csv)?;
+    let table = csv.finish()?;
     let constraints = monitor.report(args.verify_tol);
-    let mut failures = check_written(args, &model, &csv, &constraints, &trajectories)?;
+    let mut failures = check_written(args, &model, &table, &constraints, &trajectories)?;
     // Newton accepts an iterate by its weighted update and backward error, which a step of
     // a very high-index form can meet with unknowns of 1e24 and a residual of 1e9: no
     // residual that many orders above the tolerance is a solution.
@@ -449,26 +449,22 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     conclude(args, &failures, rows)
 }
 
-/// The checks of a written solution: the constraint check's failure, then (read back as
-/// `servo simulate` reads it, so the check covers the printed precision too) the plot and
-/// the forward simulation's tracking check.
+/// The checks of a written solution: the constraint check's failure, then (on the numbers
+/// printed, see [`RowWriter`]) the plot and the forward simulation's tracking check.
 pub(crate) fn check_written(
     args: &Args,
     model: &Model,
-    csv: &str,
+    table: &crate::simulate::Csv,
     constraints: &ConstraintReport,
     trajectories: &[Reference],
 ) -> Result<Vec<String>, String> {
     let mut failures: Vec<String> = constraints.failure.iter().cloned().collect();
-    if args.plot.is_some() || !args.no_verify {
-        let table = crate::simulate::Csv::parse(csv, "the solution")?;
-        if let Some(path) = &args.plot {
-            plot_solution(path, model, &table, trajectories)?;
-        }
-        if !args.no_verify {
-            let check = TrackingCheck::new(constraints.reference_scales.clone(), args.verify_tol);
-            failures.extend(verify(model, &table, trajectories, check)?);
-        }
+    if let Some(path) = &args.plot {
+        plot_solution(path, model, table, trajectories)?;
+    }
+    if !args.no_verify {
+        let check = TrackingCheck::new(constraints.reference_scales.clone(), args.verify_tol);
+        failures.extend(verify(model, table, trajectories, check)?);
     }
     Ok(failures)
 }
@@ -640,10 +636,67 @@ fn check_zero_dynamics(a: &servo_model::Analysis, allow_unstable: bool) -> Resul
     Ok(())
 }
 
-pub(crate) fn finish(args: &Args, csv: &str) -> Result<(), String> {
-    match &args.out {
-        Some(p) => crate::output::write(p, csv),
-        None => crate::output::to_stdout(csv),
+/// The CSV of a solve as it is computed: each row goes to the output at once (`--out`, or
+/// stdout), so no run holds its text, and, where the checks or the plot read the solution
+/// back, the row is kept as the numbers printed (parsed from its text, as `servo simulate`
+/// would read it: the checks then cover the printed precision too).
+pub(crate) struct RowWriter {
+    stream: crate::output::Stream,
+    /// The first write error; later rows are not written.
+    error: Option<String>,
+    header: Vec<String>,
+    kept: Option<Vec<Vec<f64>>>,
+    line: String,
+}
+
+impl RowWriter {
+    /// Open the output and write `header` (one line).
+    pub(crate) fn open(args: &Args, header: String) -> Result<RowWriter, String> {
+        let mut stream = crate::output::Stream::open(args.out.as_deref())?;
+        stream.write(&header)?;
+        Ok(RowWriter {
+            stream,
+            error: None,
+            header: header.trim_end().split(',').map(str::to_owned).collect(),
+            kept: (args.plot.is_some() || !args.no_verify).then(Vec::new),
+            line: String::new(),
+        })
+    }
+
+    /// The buffer the next row is formatted into.
+    pub(crate) fn line(&mut self) -> &mut String {
+        &mut self.line
+    }
+
+    /// Write the row formatted into [`Self::line`] and keep its numbers.
+    pub(crate) fn push(&mut self) {
+        if self.error.is_none()
+            && let Err(e) = self.stream.write(&self.line)
+        {
+            self.error = Some(e);
+        }
+        if let Some(kept) = &mut self.kept {
+            kept.push(
+                self.line
+                    .trim_end()
+                    .split(',')
+                    .map(|x| x.parse::<f64>().unwrap_or(f64::NAN))
+                    .collect(),
+            );
+        }
+        self.line.clear();
+    }
+
+    /// Put the output in place; the rows kept, as a table.
+    pub(crate) fn finish(self) -> Result<crate::simulate::Csv, String> {
+        if let Some(e) = self.error {
+            return Err(e);
+        }
+        self.stream.commit()?;
+        Ok(crate::simulate::Csv {
+            header: self.header,
+            rows: self.kept.unwrap_or_default(),
+        })
     }
 }
 

@@ -10,7 +10,7 @@ use crate::Failure;
 use crate::checks::{ConstraintMonitor, time};
 use crate::reference::{self, Reference};
 use crate::solve::{
-    Args, Table, check_finite, check_written, conclude, finish, largest_constraint,
+    Args, RowWriter, Table, check_finite, check_written, conclude, largest_constraint,
 };
 
 /// The most numbers the window's Newton matrix may hold (800 MB).
@@ -224,7 +224,7 @@ pub fn solve(
     })?;
 
     let table = Table::new(&compiled);
-    let mut csv = table.header(false);
+    let mut csv = RowWriter::open(args, table.header(false))?;
     let mut monitor = ConstraintMonitor::new(&compiled);
     let mut k = vec![0.0; dae.known_len()];
     let z_d_at: Vec<usize> = orders
@@ -250,11 +250,12 @@ pub fn solve(
             (worst, worst_at) = (residual, t);
         }
         let iterations = if i == 0 { 0 } else { solution.iterations };
-        table.row(&mut csv, t, &variables, iterations, residual, None);
+        table.row(csv.line(), t, &variables, iterations, residual, None);
+        csv.push();
     }
-    finish(args, &csv)?;
+    let written = csv.finish()?;
     let constraints = monitor.report(args.verify_tol);
-    let failures = check_written(args, model, &csv, &constraints, &trajectories)?;
+    let failures = check_written(args, model, &written, &constraints, &trajectories)?;
     eprintln!(
         "{} / extended, stable inversion: window t = {} to {} (pre-actuation {}, post-actuation {}; {} stable and {} unstable part{} of the internal dynamics), {steps} steps of implicit-euler with dt = {dt}, solved together in {} Newton iterations; largest constraint residual {}; largest residual {worst:.3e} (at t = {})",
         model.name(),
