@@ -181,7 +181,7 @@ enum Sink {
         file: std::io::BufWriter<fs::File>,
         guard: TempGuard,
         target: PathBuf,
-        old: Option<fs::Metadata>,
+        old: Option<Box<fs::Metadata>>,
     },
 }
 
@@ -299,6 +299,7 @@ impl Stream {
 
 /// A temporary file beside `target`, registered for removal on a signal.
 fn temporary(target: &Path, old: Option<fs::Metadata>) -> std::io::Result<Sink> {
+    let old = old.map(Box::new);
     let dir = target
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
