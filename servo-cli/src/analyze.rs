@@ -24,12 +24,22 @@ pub struct Args {
     /// Print DESIGN.md's JSON object instead of the readable report.
     #[arg(long)]
     json: bool,
+    /// The model's text given in-process (`servo_cli::api`) instead of read from `file`.
+    #[arg(skip)]
+    pub(crate) source: Option<crate::input::Source>,
 }
 
 /// Run the command; `Err` carries the whole message for stderr.
 pub fn run(args: &Args) -> Result<(), String> {
+    let text = analysis_text(args)?;
+    crate::output::to_stdout(&text)
+}
+
+/// What `run` prints: the report, or DESIGN.md's JSON object with `--json`.
+pub(crate) fn analysis_text(args: &Args) -> Result<String, String> {
     let model = load(
         &args.file,
+        args.source.as_ref(),
         args.model.as_deref(),
         &args.params,
         &args.consts,
@@ -38,7 +48,9 @@ pub fn run(args: &Args) -> Result<(), String> {
         .map_err(|e| {
             format!(
                 "error: {}: cannot analyse model `{}`: {e}",
-                args.file.display(),
+                args.source
+                    .as_ref()
+                    .map_or(args.file.display().to_string(), |s| s.name.clone()),
                 model.name()
             )
         })?
@@ -46,22 +58,21 @@ pub fn run(args: &Args) -> Result<(), String> {
     if args.json {
         let text = serde_json::to_string_pretty(&to_json(&analysis))
             .map_err(|e| format!("error: cannot write JSON: {e}"))?;
-        crate::output::to_stdout(&format!("{text}\n"))?;
+        Ok(format!("{text}\n"))
     } else {
-        crate::output::to_stdout(&report::text_report(&analysis))?;
+        Ok(report::text_report(&analysis))
     }
-    Ok(())
 }
 
 /// Read, compile and select the model, taken at the `--param` values.
 pub fn load(
     file: &std::path::Path,
+    source: Option<&crate::input::Source>,
     name: Option<&str>,
     params: &[String],
     consts: &[String],
 ) -> Result<Model, String> {
-    let shown = file.display().to_string();
-    let src = crate::input::read(file, crate::input::MAX_MODEL_BYTES, "model file")?;
+    let (shown, src) = crate::input::model_text(file, source)?;
     let sizes = parse_consts(consts)?;
     let models = servo_model::compile_source(&src, &sizes).map_err(|d| d.render(&shown, &src))?;
     let model = match name {

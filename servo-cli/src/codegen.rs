@@ -17,6 +17,9 @@ pub struct Args {
     /// Write to this file instead of stdout.
     #[arg(short = 'o', long = "output")]
     output: Option<PathBuf>,
+    /// The model's text given in-process (`servo_cli::api`) instead of read from `file`.
+    #[arg(skip)]
+    pub(crate) source: Option<crate::input::Source>,
 }
 
 /// Run the command; `Err` carries the whole message for stderr.
@@ -27,8 +30,7 @@ pub fn run(args: &Args) -> Result<(), String> {
             &[("-o", p.as_path())],
         )?;
     }
-    let shown = args.file.display().to_string();
-    let src = crate::input::read(&args.file, crate::input::MAX_MODEL_BYTES, "model file")?;
+    let (shown, src) = crate::input::model_text(&args.file, args.source.as_ref())?;
     let sizes = crate::analyze::parse_consts(&args.consts)?;
     let mut models =
         servo_model::compile_source(&src, &sizes).map_err(|d| d.render(&shown, &src))?;

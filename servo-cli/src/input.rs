@@ -36,3 +36,24 @@ pub fn read(path: &Path, limit: u64, what: &str) -> Result<String, String> {
         None => text,
     })
 }
+
+/// A model's text given in-process instead of read from its file (the Python package's
+/// `Model.load(source)`), and the name messages show for it.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Source {
+    /// The name in messages (`<source>`).
+    pub name: String,
+    /// The text.
+    pub text: String,
+}
+
+/// The model text of `file`, or the one given; and its name for messages.
+pub fn model_text(file: &Path, given: Option<&Source>) -> Result<(String, String), String> {
+    match given {
+        Some(s) => Ok((s.name.clone(), s.text.clone())),
+        None => Ok((
+            file.display().to_string(),
+            read(file, MAX_MODEL_BYTES, "model file")?,
+        )),
+    }
+}

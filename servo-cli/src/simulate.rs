@@ -31,6 +31,9 @@ pub struct Args {
     /// Write an SVG plot of the simulated outputs and coordinates here.
     #[arg(long)]
     plot: Option<PathBuf>,
+    /// The model's text given in-process (`servo_cli::api`) instead of read from `file`.
+    #[arg(skip)]
+    pub(crate) source: Option<crate::input::Source>,
 }
 
 /// A CSV table: header and numeric rows.
@@ -135,6 +138,7 @@ pub fn run(args: &Args) -> Result<(), String> {
     )?;
     let model = crate::analyze::load(
         &args.file,
+        args.source.as_ref(),
         args.model.as_deref(),
         &args.params,
         &args.consts,

@@ -87,6 +87,9 @@ pub struct Args {
     /// The post-actuation after the end (default: from the stable zeros, tails below 1e-6).
     #[arg(long, requires = "stable_inversion")]
     pub(crate) postactuation: Option<f64>,
+    /// The model's text given in-process (`servo_cli::api`) instead of read from `file`.
+    #[arg(skip)]
+    pub(crate) source: Option<crate::input::Source>,
 }
 
 /// Run the command; `Err` carries the whole message for stderr and says which exit status
@@ -94,6 +97,7 @@ pub struct Args {
 pub fn run(args: &Args) -> Result<(), Failure> {
     let model = crate::analyze::load(
         &args.file,
+        args.source.as_ref(),
         args.model.as_deref(),
         &args.params,
         &args.consts,

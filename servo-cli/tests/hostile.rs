@@ -6,7 +6,6 @@
 
 mod support;
 
-use std::io::Read;
 use std::os::unix::fs::{FileTypeExt, MetadataExt, PermissionsExt};
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -22,23 +21,20 @@ fn servo_command() -> Command {
     c
 }
 
-/// Run with stdout a pipe whose reader is gone before anything is written.
+/// Run with stdout a pipe whose reader is gone before the command starts.
 fn with_closed_stdout(args: &[&str]) -> (Option<i32>, String) {
-    let mut child = servo_command()
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let out = servo_command()
         .args(args)
-        .stdout(Stdio::piped())
+        .stdout(writer)
         .stderr(Stdio::piped())
-        .spawn()
+        .output()
         .unwrap();
-    drop(child.stdout.take());
-    let mut err = String::new();
-    child
-        .stderr
-        .take()
-        .unwrap()
-        .read_to_string(&mut err)
-        .unwrap();
-    (child.wait().unwrap().code(), err)
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }
 
 #[test]
