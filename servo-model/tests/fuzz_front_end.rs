@@ -11,7 +11,21 @@ use fuzz_gen::{Category, Rng, Stats};
 /// Per-input bound in this (debug) build; the release bound of the long run is 2 s.
 const BOUND: Duration = Duration::from_secs(10);
 
+/// The stack the inputs run on: the 8 MiB of a program's main thread (the CLI's, rustc's for
+/// the macro), not the 2 MiB of a test thread, on which a 1000-operator product (within the
+/// parser's limit) lowered in a debug build overflows.
+const STACK: usize = 8 << 20;
+
 fn smoke(category: Category, inputs: usize, seed: u64) {
+    std::thread::Builder::new()
+        .stack_size(STACK)
+        .spawn(move || smoke_on_this_thread(category, inputs, seed))
+        .expect("a fuzzing thread")
+        .join()
+        .unwrap_or_else(|e| std::panic::resume_unwind(e));
+}
+
+fn smoke_on_this_thread(category: Category, inputs: usize, seed: u64) {
     fuzz_gen::install_panic_hook();
     let seeds = fuzz_gen::seed_models();
     let mut rng = Rng::new(seed);
