@@ -11,9 +11,41 @@ use clap::Parser;
 use crate::input::Source;
 use crate::{Cli, Command, Failure};
 
+/// The figures a solve's summary prints (`largest constraint residual …`, `largest Newton
+/// residual …`, `tracks z_d within …`), as numbers.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Checks {
+    /// The largest constraint residual over the rows (servo- and geometric constraints).
+    pub constraint_residual: Option<f64>,
+    /// The largest Newton residual max |F_i| of an accepted step.
+    pub newton_residual: Option<f64>,
+    /// The forward simulation's largest tracking error |z − z_d| (`None` without it).
+    pub tracking_error: Option<f64>,
+}
+
+thread_local! {
+    /// The checks of the command running on this thread (see [`record`]).
+    static CHECKS: std::cell::Cell<Checks> = const {
+        std::cell::Cell::new(Checks {
+            constraint_residual: None,
+            newton_residual: None,
+            tracking_error: None,
+        })
+    };
+}
+
+/// Note a figure of the running command's checks (solve, verify call it).
+pub(crate) fn record(update: impl FnOnce(&mut Checks)) {
+    CHECKS.with(|c| {
+        let mut v = c.get();
+        update(&mut v);
+        c.set(v);
+    });
+}
+
 /// How a command ended: DESIGN.md's exit status, the message it printed on failure, and what
 /// it wrote (the CSV, the JSON, the code).
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Outcome {
     /// 0 success, 1 an error, 2 a usage error, 3 a finished solve whose checks failed.
     pub status: u8,
@@ -22,6 +54,8 @@ pub struct Outcome {
     /// The command's result: the CSV of `solve` and `simulate`, the code of `codegen`, the
     /// JSON of `analyze --json` (empty where nothing was written).
     pub output: String,
+    /// A solve's checks, as numbers.
+    pub checks: Checks,
 }
 
 /// Unique names for the temporary outputs of concurrent calls.
@@ -52,6 +86,7 @@ pub fn run(command: &str, model: &str, source: Option<&str>, options: &[String])
                 status: 2,
                 message: e.to_string(),
                 output: String::new(),
+                checks: Checks::default(),
             };
         }
     };
@@ -64,9 +99,11 @@ pub fn run(command: &str, model: &str, source: Option<&str>, options: &[String])
             status: 1,
             message: format!("error: cannot create {}: {e}", dir.display()),
             output: String::new(),
+            checks: Checks::default(),
         };
     }
     let mut text = None;
+    CHECKS.with(|c| c.set(Checks::default()));
     let result = match cli.command {
         Command::Analyze(mut a) => {
             a.source = given;
@@ -101,6 +138,7 @@ pub fn run(command: &str, model: &str, source: Option<&str>, options: &[String])
         status,
         message,
         output,
+        checks: CHECKS.with(|c| c.get()),
     }
 }
 

@@ -432,6 +432,10 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             args.newton_tol
         ));
     }
+    crate::api::record(|c| {
+        c.newton_residual = Some(newton_worst);
+        c.constraint_residual = Some(constraints.largest.as_ref().map_or(0.0, |l| l.0));
+    });
     let largest_newton = if newton_worst == 0.0 {
         format!("{newton_worst:.3e}")
     } else {
@@ -896,6 +900,7 @@ fn verify(
         }
     }
     let (worst, at, t) = check.largest();
+    crate::api::record(|c| c.tracking_error = Some(worst));
     let tracks = format!(
         "tracks z_d within {worst:.3e} (max over the samples: {} at t = {}; its tolerance {:.3e})",
         outputs.get(at).map(String::as_str).unwrap_or("-"),

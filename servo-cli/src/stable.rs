@@ -256,6 +256,10 @@ pub fn solve(
     let written = csv.finish()?;
     let constraints = monitor.report(args.verify_tol);
     let failures = check_written(args, model, &written, &constraints, &trajectories)?;
+    crate::api::record(|c| {
+        c.newton_residual = Some(worst);
+        c.constraint_residual = Some(constraints.largest.as_ref().map_or(0.0, |l| l.0));
+    });
     eprintln!(
         "{} / extended, stable inversion: window t = {} to {} (pre-actuation {}, post-actuation {}; {} stable and {} unstable part{} of the internal dynamics), {steps} steps of implicit-euler with dt = {dt}, solved together in {} Newton iterations; largest constraint residual {}; largest residual {worst:.3e} (at t = {})",
         model.name(),

@@ -7,9 +7,14 @@ use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+/// A solve's checks as numbers: (largest constraint residual, largest Newton residual,
+/// largest tracking error of the forward simulation), `None` where there is none.
+type Checks = (Option<f64>, Option<f64>, Option<f64>);
+
 /// Run `servo COMMAND MODEL OPTIONS…` in-process, the GIL released: `(status, message,
-/// output)` with DESIGN.md's exit status (0, 1, 2 or 3), the failure's message and what the
-/// command wrote (CSV, JSON, code). With `source`, `model` is the name messages show for it.
+/// output, checks)` with DESIGN.md's exit status (0, 1, 2 or 3), the failure's message, what
+/// the command wrote (CSV, JSON, code) and a solve's checks. With `source`, `model` is the
+/// name messages show for it.
 #[pyfunction]
 #[pyo3(signature = (command, model, source, options))]
 fn run(
@@ -18,9 +23,15 @@ fn run(
     model: String,
     source: Option<String>,
     options: Vec<String>,
-) -> (u8, String, String) {
+) -> (u8, String, String, Checks) {
     let outcome = py.detach(|| servo_cli::api::run(&command, &model, source.as_deref(), &options));
-    (outcome.status, outcome.message, outcome.output)
+    let c = outcome.checks;
+    (
+        outcome.status,
+        outcome.message,
+        outcome.output,
+        (c.constraint_residual, c.newton_residual, c.tracking_error),
+    )
 }
 
 /// The columns of a CSV the commands write, as `{name: float64 array}` in column order.

@@ -87,9 +87,16 @@ def test_solutions_equal_the_cli_to_the_last_digit(name, output, traj, formulati
             "--formulation", formulation, "--method", method]
     for k, v in params.items():
         args += ["--param", f"{k}={v}"]
-    status, out, _ = cli(*args)
+    status, out, err = cli(*args)
     header, rows = parse(out)
     assert ours.names == header
+    # The summary's figures, as printed by the CLI (3 digits).
+    summary = [l for l in err.splitlines() if "largest constraint residual" in l][0]
+    printed = float(summary.split("largest Newton residual ")[1].split()[0].rstrip(";"))
+    assert f"{ours.checks['newton_residual']:.3e}" == f"{printed:.3e}"
+    if "tracks z_d within " in err:
+        tracked = float(err.split("tracks z_d within ")[1].split()[0])
+        assert f"{ours.checks['tracking_error']:.3e}" == f"{tracked:.3e}"
     assert len(ours) == len(rows)
     for j, column in enumerate(header):
         array = ours[column]

@@ -76,9 +76,19 @@ class Solution:
     status 3); ``failures`` then says which, where and by how much.
     """
 
-    def __init__(self, columns: Dict[str, np.ndarray], failures: List[str]) -> None:
+    def __init__(
+        self,
+        columns: Dict[str, np.ndarray],
+        failures: List[str],
+        checks: Optional[Dict[str, Optional[float]]] = None,
+    ) -> None:
         self.columns = columns
         self.failures = failures
+        #: The figures of the CLI's summary: ``constraint_residual`` (the largest servo- or
+        #: geometric constraint residual over the rows), ``newton_residual`` (the largest of
+        #: an accepted step), ``tracking_error`` (the forward simulation's largest |z − z_d|;
+        #: None with ``verify=False``).
+        self.checks = checks or {}
 
     @property
     def checks_passed(self) -> bool:
@@ -170,14 +180,15 @@ class Model:
             out += ["--const", f"{k}={v}"]
         return out
 
-    def _call(self, command: str, options: List[str]) -> Tuple[int, str, str]:
+    def _call(self, command: str, options: List[str]) -> Tuple[int, str, str, dict]:
         name = self._path if self._path is not None else "<source>"
-        status, message, output = _servo.run(
+        status, message, output, checks = _servo.run(
             command, name, self._source, options + self._options()
         )
         if status not in (0, 3):
             _raise(status, message)
-        return status, message, output
+        names = ("constraint_residual", "newton_residual", "tracking_error")
+        return status, message, output, dict(zip(names, checks))
 
     def analyze(self) -> dict:
         """The analysis at these parameters, as the dict of ``servo analyze --json``
@@ -185,7 +196,7 @@ class Model:
         ``dae_index``, ``internal_dynamics_dim``, ``zero_dynamics_eigenvalues``, …)."""
         import json
 
-        _, _, output = self._call("analyze", ["--json"])
+        output = self._call("analyze", ["--json"])[2]
         return json.loads(output)
 
     def report(self) -> str:
@@ -267,10 +278,10 @@ class Model:
                     for a, b in zip(times, values):
                         f.write(f"{_number(a)},{_number(b)}\n")
                 options += ["--traj", f"{output}=@{path}"]
-            status, message, output = self._call("solve", options)
+            status, message, output, checks = self._call("solve", options)
         finally:
             shutil.rmtree(scratch, ignore_errors=True)
-        return self._solution(status, message, output)
+        return self._solution(status, message, output, checks)
 
     def simulate(
         self,
@@ -298,15 +309,15 @@ class Model:
                 f.write(",".join(["t"] + names) + "\n")
                 for i in range(times.size):
                     f.write(",".join(_number(v) for v in [times[i]] + [c[i] for c in columns]) + "\n")
-            status, message, output = self._call(
+            status, message, output, _ = self._call(
                 "simulate", ["--inputs", path, "--substeps", str(int(substeps))]
             )
         finally:
             shutil.rmtree(scratch, ignore_errors=True)
-        return self._solution(status, message, output)
+        return self._solution(status, message, output, {})
 
     @staticmethod
-    def _solution(status: int, message: str, output: str) -> Solution:
+    def _solution(status: int, message: str, output: str, checks: dict) -> Solution:
         failures = [
             line[len("error: check failed: "):]
             for line in message.splitlines()
@@ -314,7 +325,7 @@ class Model:
         ]
         if status == 3:
             warnings.warn(message.rstrip("\n"), CheckFailed, stacklevel=3)
-        return Solution(dict(_servo.columns(output)), failures)
+        return Solution(dict(_servo.columns(output)), failures, checks)
 
     def __repr__(self) -> str:
         where = self._path if self._path is not None else "<source>"
