@@ -547,6 +547,55 @@ fn mass_on_car_convergence(p: &mut Paper) -> Result<(), String> {
 
 // ---- Sect. 4.2 ------------------------------------------------------------------------------
 
+/// The two series and the error of a forward check.
+type ForwardCheck = (Vec<(f64, f64)>, Vec<(f64, f64)>, f64, Option<String>);
+
+/// The forward check of a computed input (seed Fig. 9): `m` simulated under `inputs` (one
+/// row per time) from `initial`, against `traj`. The series z_d and the simulated z at the
+/// times `shown` keeps, the largest |z − z_d| over every time, and the simulation's error if
+/// it stopped.
+fn forward_check(
+    m: &Model,
+    times: &[f64],
+    inputs: &[Vec<f64>],
+    initial: &HashMap<String, f64>,
+    traj: &Smoothstep,
+    shown: impl Fn(f64) -> bool,
+) -> ForwardCheck {
+    let (sim, error) = crate::forward::simulate(
+        m,
+        times,
+        inputs,
+        initial,
+        4,
+        crate::forward::Interpolation::Linear,
+    );
+    let mut zd = [0.0];
+    let reference = times
+        .iter()
+        .filter(|t| shown(**t))
+        .map(|t| {
+            traj.derivatives(*t, &mut zd);
+            (*t, zd[0])
+        })
+        .collect();
+    let simulated = sim
+        .rows
+        .iter()
+        .filter(|(t, _, _)| shown(*t))
+        .map(|(t, _, z)| (*t, z[0]))
+        .collect();
+    let tracking = sim
+        .rows
+        .iter()
+        .map(|(t, _, z)| {
+            traj.derivatives(*t, &mut zd);
+            (z[0] - zd[0]).abs()
+        })
+        .fold(0.0, f64::max);
+    (reference, simulated, tracking, error)
+}
+
 fn root_locus(p: &mut Paper) -> Result<(), String> {
     // Eq. 4.39: one branch leaves to −∞ as α → 0, so the plot is cut at Re = −12.
     const CUT: f64 = -12.0;
@@ -602,31 +651,8 @@ fn extended_solution(p: &mut Paper) -> Result<(), String> {
         .cloned()
         .zip(fine.rows[0].1.iter().copied())
         .collect();
-    let (sim, error) = crate::forward::simulate(
-        &m,
-        &times,
-        &inputs,
-        &initial,
-        4,
-        crate::forward::Interpolation::Linear,
-    );
-    let mut zd = [0.0];
-    let reference: Vec<(f64, f64)> = times
-        .iter()
-        .map(|t| {
-            traj.derivatives(*t, &mut zd);
-            (*t, zd[0])
-        })
-        .collect();
-    let simulated: Vec<(f64, f64)> = sim.rows.iter().map(|(t, _, z)| (*t, z[0])).collect();
-    let tracking = sim
-        .rows
-        .iter()
-        .map(|(t, _, z)| {
-            traj.derivatives(*t, &mut zd);
-            (z[0] - zd[0]).abs()
-        })
-        .fold(0.0, f64::max);
+    let (reference, simulated, tracking, error) =
+        forward_check(&m, &times, &inputs, &initial, &traj, |_| true);
     let panels = [
         Panel {
             title: "Desired and simulated output".into(),
@@ -1094,38 +1120,9 @@ fn stable_inversion(p: &mut Paper) -> Result<(), String> {
         .cloned()
         .zip(states[0].iter().copied())
         .collect();
-    let (sim, error) = crate::forward::simulate(
-        &m,
-        &times,
-        &inputs,
-        &initial,
-        4,
-        crate::forward::Interpolation::Linear,
-    );
-    let mut zd = [0.0];
     let shown = |t: f64| t <= 6.0;
-    let reference: Vec<(f64, f64)> = times
-        .iter()
-        .filter(|t| shown(**t))
-        .map(|t| {
-            traj.derivatives(*t, &mut zd);
-            (*t, zd[0])
-        })
-        .collect();
-    let simulated: Vec<(f64, f64)> = sim
-        .rows
-        .iter()
-        .filter(|(t, _, _)| shown(*t))
-        .map(|(t, _, z)| (*t, z[0]))
-        .collect();
-    let tracking = sim
-        .rows
-        .iter()
-        .map(|(t, _, z)| {
-            traj.derivatives(*t, &mut zd);
-            (z[0] - zd[0]).abs()
-        })
-        .fold(0.0, f64::max);
+    let (reference, simulated, tracking, error) =
+        forward_check(&m, &times, &inputs, &initial, &traj, shown);
     let computed: Vec<(f64, f64)> = times
         .iter()
         .zip(&states)

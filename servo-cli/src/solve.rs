@@ -337,15 +337,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let (mut newton_worst, mut newton_at, mut most_iterations) = (0.0f64, t0, 0);
     let mut monitor = ConstraintMonitor::new(&compiled);
     let mut z_d = vec![0.0; trajectories.len()];
-    // Where each output's z_d sits in k (reference_signals packs z_d, ż_d, … per output).
-    let z_d_at: Vec<usize> = orders
-        .iter()
-        .scan(0, |at, d| {
-            let here = *at;
-            *at += d + 1;
-            Some(here)
-        })
-        .collect();
+    let z_d_at = z_d_positions(orders);
     // The extended form picks its dummy derivatives anew where the pick degrades (the
     // runtime's dummy pivoting); each switch is said on stderr, the CSV is unchanged.
     let mut pick: Vec<usize> = compiled
@@ -508,6 +500,19 @@ pub(crate) fn conclude(args: &Args, failures: &[String], rows: usize) -> Result<
         }
     ));
     Err(Failure::Check(message.join("\n")))
+}
+
+/// Where each output's z_d sits in k (`reference_signals` packs z_d, ż_d, … per output, up
+/// to `orders`).
+pub(crate) fn z_d_positions(orders: &[usize]) -> Vec<usize> {
+    orders
+        .iter()
+        .scan(0, |at, d| {
+            let here = *at;
+            *at += d + 1;
+            Some(here)
+        })
+        .collect()
 }
 
 /// How far above the Newton tolerance an accepted step's residual max |F_i| may be before

@@ -227,14 +227,7 @@ pub fn solve(
     let mut csv = RowWriter::open(args, table.header(false))?;
     let mut monitor = ConstraintMonitor::new(&compiled);
     let mut k = vec![0.0; dae.known_len()];
-    let z_d_at: Vec<usize> = orders
-        .iter()
-        .scan(0, |at, d| {
-            let here = *at;
-            *at += d + 1;
-            Some(here)
-        })
-        .collect();
+    let z_d_at = crate::solve::z_d_positions(&orders);
     let mut z_d = vec![0.0; orders.len()];
     let (mut worst, mut worst_at) = (0.0f64, t_start);
     for i in 0..=steps {

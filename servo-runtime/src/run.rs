@@ -56,6 +56,14 @@ impl Schedule {
     }
 }
 
+/// Storage for [`Buffers`] of n unknowns and kn known signals.
+fn owned_buffers(n: usize, kn: usize) -> (Vec<f64>, Vec<usize>) {
+    (
+        vec![0.0; Buffers::real_len(n, kn)],
+        vec![0; Buffers::pivots_len(n)],
+    )
+}
+
 /// The initial guesses for the static equilibrium, in order: `w = 0`, then all ones, then a
 /// fixed pseudo-random point in [0.5, 1.5) where the Jacobian is singular at both (a crane's
 /// rope of length 0 at `w = 0`).
@@ -152,8 +160,7 @@ pub fn static_equilibrium<D: Dae>(
     k: &[f64],
 ) -> Result<Vec<f64>, SolveError> {
     let n = dae.dimension();
-    let mut real = vec![0.0; Buffers::real_len(n, dae.known_len())];
-    let mut pivots = vec![0; Buffers::pivots_len(n)];
+    let (mut real, mut pivots) = owned_buffers(n, dae.known_len());
     let mut w = vec![0.0; n];
     from_guesses(
         dae,
@@ -183,8 +190,7 @@ pub fn consistent_start<E: Dae>(
     let mut rest = k0.to_vec();
     crate::start::at_rest(extended.reference_orders(), &mut rest);
     let mut w = static_equilibrium(extended, schedule, guess, &rest)?;
-    let mut real = vec![0.0; Buffers::real_len(n, extended.known_len())];
-    let mut pivots = vec![0; Buffers::pivots_len(n)];
+    let (mut real, mut pivots) = owned_buffers(n, extended.known_len());
     crate::start::moving_start(
         extended,
         schedule.t0,
@@ -215,8 +221,7 @@ where
 {
     let n = dae.dimension();
     let kn = dae.known_len();
-    let mut real = vec![0.0; Buffers::real_len(n, kn)];
-    let mut pivots = vec![0; Buffers::pivots_len(n)];
+    let (mut real, mut pivots) = owned_buffers(n, kn);
     let buffers = Buffers {
         real: &mut real,
         pivots: &mut pivots,
