@@ -134,8 +134,9 @@ impl SampledReference {
 }
 
 impl Trajectory for SampledReference {
-    /// Before the first sample the filter is at rest at it; at and after the last it reads
-    /// the last interval (the run ends there). Derivatives past the filter's order are NaN.
+    /// Before the first sample the filter is at rest at it; after the last, the input rests
+    /// at the last sample and the filter settles toward it. Derivatives past the filter's
+    /// order are NaN.
     fn derivatives(&self, t: f64, out: &mut [f64]) {
         let order = self.filter.order();
         for o in out.iter_mut().skip(order + 1) {
@@ -153,15 +154,28 @@ impl Trajectory for SampledReference {
             return;
         }
         let last = self.values.len() - 1;
-        let mut i = (((t - self.start) / self.interval).floor() as usize).min(last - 1);
         let at = |i: usize| self.start + i as f64 * self.interval;
+        let m = order + 1;
+        let n = out.len().min(m);
+        let mut read = [0.0; StateVariableFilter::MAX_ORDER + 1];
+        if t > at(last) {
+            // After the last sample the input rests at it (a stable inversion's
+            // post-actuation reads there): the filter settles toward it.
+            let mut filter = self.filter.clone();
+            let ok = filter
+                .resume(at(last), self.values[last], &self.states[last * m..])
+                .and_then(|()| filter.derivatives_held(t, &mut read[..m]));
+            match ok {
+                Ok(()) => out[..n].copy_from_slice(&read[..n]),
+                Err(_) => out[..n].fill(f64::NAN),
+            }
+            return;
+        }
+        let mut i = (((t - self.start) / self.interval).floor() as usize).min(last - 1);
         if t < at(i) && i > 0 {
             i -= 1;
         }
-        let m = order + 1;
         let mut filter = self.filter.clone();
-        let mut read = [0.0; StateVariableFilter::MAX_ORDER + 1];
-        let n = out.len().min(m);
         let ok = filter
             .resume(at(i), self.values[i], &self.states[i * m..(i + 1) * m])
             .and_then(|()| {

@@ -57,6 +57,30 @@ fn the_nonlinear_arm_is_tracked_by_its_bounded_inverse() {
     assert!(end.is_finite());
 }
 
+/// A planned path given as samples: the post-actuation reads past the last sample, where the
+/// path rests at its last value and the filter settles toward it; the forward check holds.
+#[test]
+fn a_sampled_path_is_inverted_with_its_post_actuation() {
+    let (status, out, err) = servo_status(&[
+        "solve",
+        "models/mass_on_car_lever.servo",
+        "--traj",
+        "z=@docs/examples/planned_path.csv",
+        "--dt",
+        "0.01",
+        "--stable-inversion",
+    ]);
+    assert_eq!(status, Some(0), "{err}");
+    let (_, data) = rows(&out);
+    // The samples end at t = 6; the window at 6 + ln(1e6)/1.
+    assert!(
+        data.last().unwrap()[0] > 19.8,
+        "{}",
+        data.last().unwrap()[0]
+    );
+    assert!(tracking(&err) < 1e-2, "{err}");
+}
+
 #[test]
 fn where_it_is_not_needed_the_solve_is_causal() {
     let (status, out, err) = servo_status(&[

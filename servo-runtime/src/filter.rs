@@ -209,6 +209,25 @@ impl StateVariableFilter {
     }
 }
 
+impl StateVariableFilter {
+    /// `out[j] = z_d^(j)` at any time `t` at or after the last sample, with the input held at
+    /// the last sample from then on (a signal that has come to rest): the filter settles
+    /// toward it. `OutsideInterval` for a time before the last sample.
+    pub fn derivatives_held(&self, t: f64, out: &mut [f64]) -> Result<(), FilterError> {
+        let delta = t - self.t;
+        if !(delta >= 0.0 && delta.is_finite()) {
+            return Err(FilterError::OutsideInterval);
+        }
+        let m = self.order + 1;
+        let (mut phi, mut g0, mut g1) = ([0.0; CAP], [0.0; CAP], [0.0; CAP]);
+        coefficients(m, delta / self.tau, &mut phi, &mut g0, &mut g1);
+        let mut x = [0.0; CAP];
+        advance(m, &self.x, &phi, &g0, &g1, self.u, self.u, &mut x);
+        output_derivatives(self.order, self.tau, &x, out);
+        Ok(())
+    }
+}
+
 /// Φ's diagonals φ_d = e^{−a} a^d/d!, and Γ₀, Γ₁ for m lags over a = δ/τ.
 fn coefficients(m: usize, a: f64, phi: &mut [f64; CAP], g0: &mut [f64; CAP], g1: &mut [f64; CAP]) {
     let e = libm::exp(-a);
@@ -344,6 +363,33 @@ mod tests {
         assert_eq!(
             resumed.resume(1.0, 0.0, &saved[..3]),
             Err(FilterError::BadTime)
+        );
+    }
+
+    /// Held after the last sample, the filter is what pushing the last sample again gives,
+    /// and it settles to that value.
+    #[test]
+    fn a_held_input_continues_as_repeated_samples() {
+        let mut f = StateVariableFilter::new(2, 0.05, 0.01, 0.0, 0.0).unwrap();
+        for u in [0.2, 0.7, 1.0] {
+            f.push(u).unwrap();
+        }
+        let held = f.clone();
+        let (mut a, mut b) = ([0.0; 3], [0.0; 3]);
+        for k in 1..=30 {
+            f.push(1.0).unwrap();
+            held.derivatives_held(0.03 + k as f64 * 0.01, &mut a)
+                .unwrap();
+            f.derivatives(&mut b);
+            for (x, y) in a.iter().zip(&b) {
+                assert!((x - y).abs() < 1e-12 * (1.0 + y.abs()), "{a:?} {b:?}");
+            }
+        }
+        held.derivatives_held(10.0, &mut a).unwrap();
+        assert!((a[0] - 1.0).abs() < 1e-12 && a[1].abs() < 1e-12, "{a:?}");
+        assert_eq!(
+            held.derivatives_held(0.0, &mut a),
+            Err(FilterError::OutsideInterval)
         );
     }
 
