@@ -194,3 +194,28 @@ def test_a_failed_check_warns_and_returns_the_rows():
     assert not run.checks_passed
     assert any(issubclass(w.category, servo.CheckFailed) for w in caught)
     assert len(run) == 201 and run.failures and "forward simulation" in run.failures[0]
+
+
+def test_solves_in_threads_equal_solves_in_turn():
+    """The GIL is released during a solve and the package keeps no global state: solves on
+    two threads at once give what they give one after the other."""
+    import threading
+
+    model = servo.Model.load(model_path("mass_on_car.servo"))
+    args = [({"z": "smoothstep(0,1,0,2,4)"}, 0.01), ({"z": "smoothstep(0,2,0,3,5)"}, 0.005)]
+    alone = [model.solve(traj, dt=dt, verify=False) for traj, dt in args]
+    together = [None, None]
+
+    def work(i):
+        traj, dt = args[i]
+        together[i] = model.solve(traj, dt=dt, verify=False)
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for a, b in zip(alone, together):
+        assert a.names == b.names
+        for c in a.names:
+            assert np.array_equal(a[c], b[c])
