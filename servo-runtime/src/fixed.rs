@@ -70,6 +70,8 @@ pub struct FixedEuler<D: Dae, const N: usize, const K: usize> {
     col_scale: [f64; N],
     weights_dt: f64,
     row_scale: [f64; N],
+    /// The row and column scales are folded into `lu` (see [`fold_scales`]).
+    folded: bool,
 }
 
 impl<D: Dae, const N: usize, const K: usize> FixedEuler<D, N, K> {
@@ -130,6 +132,7 @@ impl<D: Dae, const N: usize, const K: usize> FixedEuler<D, N, K> {
             col_scale: [1.0; N],
             weights_dt: f64::NAN,
             row_scale: [1.0; N],
+            folded: false,
         })
     }
 
@@ -165,12 +168,13 @@ impl<D: Dae, const N: usize, const K: usize> FixedEuler<D, N, K> {
         dt: f64,
         known: F,
     ) -> Result<StepStats, SolveError> {
-        if !(dt > 0.0 && dt.is_finite()) {
-            return Err(SolveError::BadArgument(
-                "the step size must be positive and finite",
-            ));
-        }
+        // A step size equal to the last one was checked then.
         if dt != self.weights_dt {
+            if !(dt > 0.0 && dt.is_finite()) {
+                return Err(SolveError::BadArgument(
+                    "the step size must be positive and finite",
+                ));
+            }
             index_weights(
                 self.dae.unknown_indices(),
                 dt,
@@ -231,6 +235,50 @@ impl<D: Dae, const N: usize, const K: usize> FixedEuler<D, N, K> {
     }
 }
 
+impl<D: Dae, const N: usize, const K: usize> FixedEuler<D, N, K> {
+    /// Form and factor the Newton matrix `∂F/∂w + scale ∂F/∂ẇ` at the trial iterate. Kept
+    /// out of line: inlined into the step, its constant part (a model with constant
+    /// Jacobians) was computed on every step before the branch that skips it.
+    #[inline(never)]
+    fn refactor(&mut self, t: f64, dt: f64, scale: f64) -> Result<(), Singular> {
+        self.dae.jacobians(
+            t,
+            &self.trial,
+            &self.trial_wdot,
+            &self.known,
+            self.dw.as_flattened_mut(),
+            self.dwdot.as_flattened_mut(),
+        );
+        for r in 0..N {
+            for c in 0..N {
+                let j = self.dw[r][c] + scale * self.dwdot[r][c];
+                self.abs_newton[r][c] = j.abs();
+                self.lu[r][c] = j * self.col_scale[c];
+            }
+        }
+        equilibrate_rows_inline(self.lu.as_flattened_mut(), N, &mut self.row_scale);
+        if let Err(err) = lu_factor_inline(self.lu.as_flattened_mut(), N, &mut self.pivots) {
+            self.factored_dt = f64::NAN;
+            return Err(err);
+        }
+        // The swaps applied in turn to the row indices: where each row of the factors came
+        // from (the swaps' composition, so a solve reads its right-hand side in that order
+        // instead of swapping it).
+        for (i, o) in self.order.iter_mut().enumerate() {
+            *o = i;
+        }
+        for k in 0..N {
+            self.order.swap(k, self.pivots[k].min(N - 1));
+        }
+        // Factors kept across steps carry their scales, so an update solves with −F as it
+        // is and returns Δw unscaled.
+        self.folded = self.constant
+            && fold_scales(&mut self.lu, &self.order, &self.row_scale, &self.col_scale);
+        self.factored_dt = if self.constant { dt } else { f64::NAN };
+        Ok(())
+    }
+}
+
 /// One implicit-Euler step's system `F(t, w, (α₀ w + β)/Δt, k) = 0` in w, on the
 /// integrator's arrays.
 struct Stage<'e, D: Dae, const N: usize, const K: usize> {
@@ -247,54 +295,30 @@ struct Stage<'e, D: Dae, const N: usize, const K: usize> {
 impl<D: Dae, const N: usize, const K: usize> System for Stage<'_, D, N, K> {
     #[inline]
     fn factor(&mut self, first: bool) -> Result<(), Singular> {
-        let e = &mut *self.e;
-        if self.reuse || (!first && e.constant) {
+        if self.reuse || (!first && self.e.constant) {
             return Ok(());
         }
-        e.dae.jacobians(
-            self.t,
-            &e.trial,
-            &e.trial_wdot,
-            &e.known,
-            e.dw.as_flattened_mut(),
-            e.dwdot.as_flattened_mut(),
-        );
-        for r in 0..N {
-            for c in 0..N {
-                let j = e.dw[r][c] + self.scale * e.dwdot[r][c];
-                e.abs_newton[r][c] = j.abs();
-                e.lu[r][c] = j * e.col_scale[c];
-            }
-        }
-        equilibrate_rows_inline(e.lu.as_flattened_mut(), N, &mut e.row_scale);
-        if let Err(err) = lu_factor_inline(e.lu.as_flattened_mut(), N, &mut e.pivots) {
-            e.factored_dt = f64::NAN;
-            return Err(err);
-        }
-        // The swaps applied in turn to the row indices: where each row of the factors came
-        // from (the swaps' composition, so a solve reads its right-hand side in that order
-        // instead of swapping it).
-        for (i, o) in e.order.iter_mut().enumerate() {
-            *o = i;
-        }
-        for k in 0..N {
-            e.order.swap(k, e.pivots[k].min(N - 1));
-        }
-        e.factored_dt = if e.constant { self.dt } else { f64::NAN };
-        Ok(())
+        self.e.refactor(self.t, self.dt, self.scale)
     }
 
     #[inline]
     fn update(&mut self) -> f64 {
         let e = &mut *self.e;
-        let mut rhs = [0.0; N];
-        for i in 0..N {
-            rhs[i] = -e.f[i] * e.row_scale[i];
+        let mut rhs = e.f.map(|f| -f);
+        if !e.folded {
+            for i in 0..N {
+                rhs[i] *= e.row_scale[i];
+            }
         }
-        let dx = lu_solve_array(&e.lu, &e.order, &rhs);
+        let mut dx = lu_solve_array(&e.lu, &e.order, &rhs);
+        if !e.folded {
+            for i in 0..N {
+                dx[i] *= e.col_scale[i];
+            }
+        }
         let mut norm = NanMax::new();
         for i in 0..N {
-            let d = dx[i] * e.col_scale[i];
+            let d = dx[i];
             e.trial[i] += d;
             e.trial_wdot[i] = (self.alpha0 * e.trial[i] + e.beta[i]) / self.dt;
             norm.push(weighted(d, e.trial[i], e.weights[i]));
@@ -325,10 +349,44 @@ impl<D: Dae, const N: usize, const K: usize> System for Stage<'_, D, N, K> {
     }
 }
 
+/// The factors `L U` of the scaled matrix `R A C` (row r of the factors from row `order[r]`
+/// of A, R and C diagonal powers of two) turned into factors of A itself: with `D_r` the row
+/// scale of factor row r, `L_rc D_c / D_r` below the diagonal and `U_rc / (D_r C_c)` on and
+/// above it. A solve with them gives `C (RAC)⁻¹ R b` of the scaled factors in the same
+/// operations, each scaled by a power of two, so to the last bit (unless an intermediate
+/// value of the solve is subnormal). Leaves `lu` unchanged and returns false where an entry
+/// would leave the normal range (the scaling would then not be exact).
+fn fold_scales<const N: usize>(
+    lu: &mut [[f64; N]; N],
+    order: &[usize; N],
+    row_scale: &[f64; N],
+    col_scale: &[f64; N],
+) -> bool {
+    let d: [f64; N] = core::array::from_fn(|r| row_scale[order[r]]);
+    let exact = |x: f64| x == 0.0 || x.is_normal();
+    let mut folded = *lu;
+    for r in 0..N {
+        for c in 0..N {
+            let factor = if c < r {
+                d[c] / d[r]
+            } else {
+                1.0 / (d[r] * col_scale[c])
+            };
+            let v = lu[r][c] * factor;
+            if !(factor.is_normal() && exact(lu[r][c]) && exact(v)) {
+                return false;
+            }
+            folded[r][c] = v;
+        }
+    }
+    *lu = folded;
+    true
+}
+
 /// `A⁻¹ b` from the factors of [`crate::linalg::lu_factor`] and their row order: the operations of
 /// [`crate::linalg::lu_solve`] in the same order, with every bound known and the row swaps
 /// read through `order`.
-#[inline]
+#[inline(always)]
 fn lu_solve_array<const N: usize>(
     lu: &[[f64; N]; N],
     order: &[usize; N],
@@ -350,4 +408,70 @@ fn lu_solve_array<const N: usize>(
         x[r] = s / lu[r][r];
     }
     x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The scaled factors of `a` with column scales `col` (as `FixedEuler` forms them), their
+    /// row scales and row order.
+    fn scaled_factors<const N: usize>(
+        a: &[[f64; N]; N],
+        col: &[f64; N],
+    ) -> ([[f64; N]; N], [f64; N], [usize; N]) {
+        let mut lu = *a;
+        for row in lu.iter_mut() {
+            for (x, c) in row.iter_mut().zip(col) {
+                *x *= c;
+            }
+        }
+        let mut row_scale = [1.0; N];
+        equilibrate_rows_inline(lu.as_flattened_mut(), N, &mut row_scale);
+        let mut pivots = [0; N];
+        lu_factor_inline(lu.as_flattened_mut(), N, &mut pivots).unwrap();
+        let mut order: [usize; N] = core::array::from_fn(|i| i);
+        for k in 0..N {
+            order.swap(k, pivots[k].min(N - 1));
+        }
+        (lu, row_scale, order)
+    }
+
+    #[test]
+    fn folded_factors_solve_to_the_same_bits_as_scaled_ones() {
+        // Rows and columns of very different sizes (an index-3 form's Newton matrix at a
+        // small step), so the scales are far from 1.
+        let a = [
+            [1e4, 0.0, -1.0, 0.0],
+            [3.0, 2e4, 0.5, -1.0],
+            [0.0, 7e-3, 1e8, 2.0],
+            [1.0, 1.0, 0.0, 1e-6],
+        ];
+        let col = [1.0, 0.5, 2f64.powi(-20), 2f64.powi(-30)];
+        let (lu, row_scale, order) = scaled_factors(&a, &col);
+        let mut folded = lu;
+        assert!(fold_scales(&mut folded, &order, &row_scale, &col));
+        let b = [0.3, -1.7, 2.9e3, 4.1e-5];
+        let scaled_rhs: [f64; 4] = core::array::from_fn(|i| b[i] * row_scale[i]);
+        let x = lu_solve_array(&lu, &order, &scaled_rhs);
+        let unscaled: [f64; 4] = core::array::from_fn(|i| x[i] * col[i]);
+        let direct = lu_solve_array(&folded, &order, &b);
+        assert_eq!(unscaled.map(f64::to_bits), direct.map(f64::to_bits));
+        // And it is a solution of A x = b.
+        for r in 0..4 {
+            let ax: f64 = (0..4).map(|c| a[r][c] * direct[c]).sum();
+            assert!((ax - b[r]).abs() <= 1e-12 * (1.0 + b[r].abs()), "row {r}");
+        }
+    }
+
+    #[test]
+    fn factors_that_would_leave_the_normal_range_stay_scaled() {
+        // Row scales near 2^-665 and 2^664: L₁₀ D₀/D₁ would underflow.
+        let a = [[1e200, 0.0], [1e-200, 1e-200]];
+        let col = [1.0, 1.0];
+        let (lu, row_scale, order) = scaled_factors(&a, &col);
+        let mut folded = lu;
+        assert!(!fold_scales(&mut folded, &order, &row_scale, &col));
+        assert_eq!(folded, lu);
+    }
 }

@@ -55,6 +55,9 @@ impl Method {
     }
 }
 
+/// The states kept (w_n … w_{n−4}): as many as BDF-5 and the extrapolation of degree 4 read.
+const HISTORY: usize = 5;
+
 /// BDF coefficients α₀ … α_k of `ẇ_{n+1} ≈ (1/h) Σ α_j w_{n+1−j}`.
 pub(crate) const BDF: [[f64; 6]; 5] = [
     [1.0, -1.0, 0.0, 0.0, 0.0, 0.0],
@@ -235,7 +238,7 @@ impl Buffers<'_> {
         // ∂F/∂w and ∂F/∂ẇ per stage (3 each), the stage system (9), known signals (3), the
         // weights of the Newton norm and the column scales (1 each), the row scales (3), the
         // last step's derivative (1).
-        n + 5 * n + 12 * n + 6 * n * n + 9 * n * n + 3 * k + 6 * n
+        n + HISTORY * n + 12 * n + 6 * n * n + 9 * n * n + 3 * k + 6 * n
     }
 
     /// Pivots (and the dummy derivatives' picks) needed for n unknowns.
@@ -277,6 +280,9 @@ pub struct Integrator<'a, D: Dae> {
     slot_count: usize,
     /// Whether there are more candidates than slots (a pick to make and to revise).
     choice: bool,
+    /// The history's slot of w_n: the history is a ring of five states, the newest at `head`
+    /// and older ones after it, so a step moves `head` back instead of shifting the states.
+    head: usize,
 }
 
 /// Views of the real buffer.
@@ -304,7 +310,7 @@ struct Work<'b> {
 
 fn split<'b>(real: &'b mut [f64], n: usize, kn: usize) -> Work<'b> {
     let (w, r) = real.split_at_mut(n);
-    let (history, r) = r.split_at_mut(5 * n);
+    let (history, r) = r.split_at_mut(HISTORY * n);
     let (stage, r) = r.split_at_mut(3 * n);
     let (kdot, r) = r.split_at_mut(3 * n);
     let (dx, r) = r.split_at_mut(3 * n);
@@ -499,6 +505,7 @@ impl<'a, D: Dae> Integrator<'a, D> {
             switches: 0,
             slot_count,
             choice,
+            head: 0,
         })
     }
 
@@ -581,7 +588,7 @@ impl<'a, D: Dae> Integrator<'a, D> {
                 if pk.pick[j] != pk.cols[j] {
                     let (slot, value) = (pk.slots[j], wk.last_wdot[pk.pick[j]]);
                     wk.w[slot] = value;
-                    for h in 0..5 {
+                    for h in 0..HISTORY {
                         wk.history[h * n + slot] = value;
                     }
                 }
@@ -706,12 +713,14 @@ impl<'a, D: Dae> Integrator<'a, D> {
                 self.radau_step(dt, s as usize, &mut known)?
             }
         };
-        // Accept: shift the history (newest first) and move time; keep the step's ẇ (the
-        // last stage's for Radau IIA, the picked unknowns' from their slots).
+        // Accept: the new state into the history's oldest slot, which becomes the newest,
+        // and move time; keep the step's ẇ (the last stage's for Radau IIA, the picked
+        // unknowns' from their slots).
         let n = self.n;
         let wk = split(self.real, n, self.kn);
-        wk.history.copy_within(0..4 * n, n);
-        wk.history[..n].copy_from_slice(&wk.stage[..n]);
+        self.head = (self.head + HISTORY - 1) % HISTORY;
+        let newest = self.head * n;
+        wk.history[newest..newest + n].copy_from_slice(&wk.stage[..n]);
         wk.w.copy_from_slice(&wk.stage[..n]);
         let last = stages.map_or(0, |s| (s - 1) * n);
         wk.last_wdot.copy_from_slice(&wk.kdot[last..last + n]);
@@ -784,15 +793,17 @@ impl<'a, D: Dae> Integrator<'a, D> {
             order.min(self.steps).min(4)
         };
         let extrapolation = &EXTRAPOLATION[degree];
+        // Where w_{n−j} starts in the history ring.
+        let back: [usize; HISTORY] = core::array::from_fn(|j| (self.head + j) % HISTORY * n);
         for i in 0..n {
             let mut b = 0.0;
             for j in 1..=order {
-                b += alpha[j] * wk.history[(j - 1) * n + i];
+                b += alpha[j] * wk.history[back[j - 1] + i];
             }
             beta[i] = b;
             let mut guess = 0.0;
             for (j, c) in extrapolation.iter().enumerate().take(degree + 1) {
-                guess += c * wk.history[j * n + i];
+                guess += c * wk.history[back[j] + i];
             }
             trial[i] = guess;
             wdot[i] = (alpha[0] * trial[i] + b) / dt;

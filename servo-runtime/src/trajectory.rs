@@ -10,6 +10,7 @@ pub trait Trajectory {
 /// reference and derivatives up to its order, `z₁, ż₁, …, z₁^(d₁), z₂, …`
 /// ([`crate::Dae::reference_orders`]). A `k` shorter than `Σ (dᵢ + 1)` gets the leading
 /// entries only.
+#[inline]
 pub fn reference_signals<T: Trajectory>(
     trajectories: &[T],
     orders: &[usize],
@@ -138,6 +139,7 @@ impl PreparedSmoothstep {
     }
 
     /// `p_s^(j)(τ)` for τ in [0, 1], as [`Smoothstep::polynomial_derivative`].
+    #[inline]
     pub fn polynomial_derivative(&self, tau: f64, j: usize) -> f64 {
         let s = self.step.s;
         if j == 0 {
@@ -194,13 +196,40 @@ fn jacobi_symmetric(n: usize, a: usize, x: f64) -> f64 {
 /// `Σ_{k=s+1}^{2s+1} C(2s+1, k) τ^k (1−τ)^(2s+1−k)` summed by columns), by Horner's rule in
 /// 1 − τ over `coefficients[k] = C(s+k, k)` ([`value_coefficients`]): every term is positive,
 /// so there is no cancellation (exact for dyadic τ and small s).
+#[inline]
 fn step_value(coefficients: &[f64], tau: f64) -> f64 {
+    // The common smoothnesses unrolled, in the same operations (the power's squarings and the
+    // Horner loop with a compile-time length).
+    macro_rules! unrolled {
+        ($($len:literal)*) => {
+            match coefficients.len() {
+                $($len => {
+                    if let Ok(c) = <&[f64; $len]>::try_from(coefficients) {
+                        return step_value_fixed(c, tau);
+                    }
+                })*
+                _ => {}
+            }
+        };
+    }
+    unrolled!(1 2 3 4 5 6 7 8 9);
     let u = 1.0 - tau;
     let mut acc = 0.0;
     for c in coefficients.iter().rev() {
         acc = acc * u + c;
     }
     acc * powi(tau, coefficients.len())
+}
+
+/// [`step_value`] for `L` coefficients.
+#[inline(always)]
+fn step_value_fixed<const L: usize>(coefficients: &[f64; L], tau: f64) -> f64 {
+    let u = 1.0 - tau;
+    let mut acc = 0.0;
+    for c in coefficients.iter().rev() {
+        acc = acc * u + c;
+    }
+    acc * powi(tau, L)
 }
 
 /// `out[k] = C(s+k, k)` for k = 0 … s: C(2s, s) first, then C(s+k−1, k−1) = C(s+k, k) k/(s+k)
@@ -258,18 +287,28 @@ fn powi(x: f64, n: usize) -> f64 {
 fn fill_derivatives(step: &Smoothstep, t: f64, out: &mut [f64], p: impl Fn(f64, usize) -> f64) {
     let span = step.tf - step.t0;
     let tau = (t - step.t0) / span;
+    let Some((value, rates)) = out.split_first_mut() else {
+        return;
+    };
+    // At rest before and after the motion (a NaN τ goes on to the polynomial and stays NaN).
+    let rest = if tau <= 0.0 {
+        Some(step.z0)
+    } else if tau >= 1.0 {
+        Some(step.z1)
+    } else {
+        None
+    };
+    if let Some(z) = rest {
+        *value = z;
+        rates.fill(0.0);
+        return;
+    }
     // (z1 − z0) / span^j, by one division per order.
     let mut scale = step.z1 - step.z0;
-    for (j, o) in out.iter_mut().enumerate() {
-        *o = if tau <= 0.0 {
-            if j == 0 { step.z0 } else { 0.0 }
-        } else if tau >= 1.0 {
-            if j == 0 { step.z1 } else { 0.0 }
-        } else {
-            let base = if j == 0 { step.z0 } else { 0.0 };
-            base + p(tau, j) * scale
-        };
+    *value = step.z0 + p(tau, 0) * scale;
+    for (j, o) in rates.iter_mut().enumerate() {
         scale /= span;
+        *o = 0.0 + p(tau, j + 1) * scale;
     }
 }
 
