@@ -4,13 +4,15 @@
 //! so every loop has a compile-time bound, the state, Jacobians and factors live in the
 //! integrator itself (no buffers to lend, nothing to split per step), and the step is the
 //! work a hand-written solver does: for a model with constant Jacobians, the Newton matrix
-//! factored once per step size, one forward and back substitution per update, and the
-//! acceptance test's row terms `|J_rc|` kept from the factorization.
+//! factored once per step size with its scales folded into the factors,
+//! one forward and back substitution per update, and the acceptance test's row terms
+//! `|J_rc|` kept from the factorization.
 //!
 //! It is the general [`crate::Integrator`]'s implicit Euler, not a second method: the same
 //! first iterate, Newton matrix, scaling, pivots, update and acceptance test (the runtime's one
-//! Newton iteration, `newton.rs`), in the same floating-point operations, so both produce the
-//! same states to the last bit (`models/tests/fixed_euler.rs`). It covers implicit Euler and
+//! Newton iteration, `newton.rs`), in the same floating-point operations up to exact
+//! power-of-two scalings, so both produce the same states to the last bit
+//! (`models/tests/fixed_euler.rs`). It covers implicit Euler and
 //! linear implicit Euler with the dense LU; BDF, Radau IIA, the sparse LU of large models and
 //! the dummy derivatives of the extended form stay with [`crate::Integrator`].
 
