@@ -1,14 +1,22 @@
 #!/usr/bin/env bash
-# The CasADi peer of servo's generated crane (issue 17): CasADi-generated C for the crane's
-# original and substituted formulations, driven by the same implicit-Euler Newton loop as
-# servo's runtime (newton_ie.c), each against `step_timing`'s `crane/FORM` (the general
-# integrator) and `crane/FORM/fixed` (FixedEuler) in the same invocation (all take the same
-# number of Newton iterations: the loops agree).
+# The CasADi peers of servo's generated models (issue 17): CasADi-generated C for the crane's
+# original and substituted formulations and for the two-link arm with a passive joint
+# (projected), driven by the same implicit-Euler Newton loop as servo's runtime
+# (newton_ie.c), each against `step_timing`'s `MODEL/FORM` (the general integrator) and
+# `MODEL/FORM/fixed` (FixedEuler) in the same invocation. Prints step_timing's and the peer's
+# lines, `CASE servo/casadi ratio=` per servo case, a line where a servo case's Newton
+# iterations per step differ from the peer's (none: the loops agree), and for the arm the
+# largest difference between the peer's final state and `servo solve`'s (the tape on the
+# general integrator, same model, reference, dt and method). The arm's peer factors the Newton
+# matrix as the runtime does (newton_ie.c -DSCALED: index-weight column scaling and row
+# equilibration); the crane's, and `arm/projected/casadi_unscaled`, factor it unscaled.
 #
 #   bash benches/peers/run.sh [REPS]
 #
 # Optional, not part of CI: installs casadi from PyPI into a virtual environment under
-# target/peers (python3 with venv and pip), builds with cc, needs network access once.
+# target/peers (python3 with venv and pip), builds with cc, needs network access once. The
+# arm's equations are translated from `servo codegen` (arm_casadi.py), so servo-cli is built
+# too.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 reps=${1:-31}
@@ -19,22 +27,74 @@ if [ ! -x "$dir/venv/bin/python" ]; then
     "$dir/venv/bin/pip" install --quiet casadi
 fi
 cargo build --release -q -p models --example step_timing
+cargo build --release -q -p servo-cli
+timing=target/release/examples/step_timing
+
+# The value of FIELD (ns_per_step, newton_iters_per_step) on the line of case NAME in TEXT.
+field() { grep -F "$2 " <<< "$1" | sed -n "s/.*$3=\([0-9.]*\).*/\1/p" | head -1 || true; }
+
+# compare CASE SERVO PEER: the output of step_timing for CASE and CASE/fixed and the peer's
+# (CASE/casadi), the ratios, and the iterations' check.
+compare() {
+    local case=$1 servo=$2 peer=$3 c
+    echo "$servo"
+    echo "$peer"
+    local p pi
+    p=$(field "$peer" "$case/casadi" ns_per_step)
+    pi=$(field "$peer" "$case/casadi" newton_iters_per_step)
+    for c in "$case" "$case/fixed"; do
+        awk -v s="$(field "$servo" "$c" ns_per_step)" -v p="$p" -v c="$c" \
+            'BEGIN { if (s == "" || p == "") printf "%s servo/casadi ratio=n/a\n", c;
+                     else printf "%s servo/casadi ratio=%.3f\n", c, s / p }'
+        if [ "$(field "$servo" "$c" newton_iters_per_step)" != "$pi" ]; then
+            echo "$c: Newton iterations per step differ from the peer's ($pi)"
+        fi
+    done
+}
+
+# The crane, original and substituted.
 for form in original substituted; do
     "$dir/venv/bin/python" benches/peers/crane_casadi.py "$dir" "$form" > /dev/null
     flag=""
     if [ "$form" = substituted ]; then flag=-DSUBSTITUTED; fi
     cc -O2 $flag -o "$dir/crane_${form}_peer" benches/peers/newton_ie.c "$dir/crane_$form.c" \
         -I"$dir" -lm
-    servo=$(target/release/examples/step_timing --exact --reps "$reps" "crane/$form" \
-        "crane/$form/fixed" 2> /dev/null)
+    servo=$("$timing" --exact --reps "$reps" "crane/$form" "crane/$form/fixed" 2> /dev/null)
     peer=$("$dir/crane_${form}_peer" "$reps" 2> "$dir/crane_${form}_peer.stderr")
-    echo "$servo"
-    echo "$peer"
-    ns() { grep -F "$2 " <<< "$1" | sed -n 's/.*ns_per_step=\([0-9.]*\).*/\1/p' | head -1; }
-    p=$(sed -n 's/.*ns_per_step=\([0-9.]*\).*/\1/p' <<< "$peer" | head -1)
-    awk -v s="$(ns "$servo" "crane/$form")" -v x="$(ns "$servo" "crane/$form/fixed")" \
-        -v p="$p" -v f="$form" 'BEGIN {
-            printf "crane/%s servo/casadi ratio=%.3f\n", f, s / p
-            printf "crane/%s/fixed servo/casadi ratio=%.3f\n", f, x / p
-        }'
+    compare "crane/$form" "$servo" "$peer"
+done
+
+# The two-link arm with a passive joint, projected: 0.3 -> 1.3 rad in 2 s, s = 4.
+model=docs/examples/passive_arm_joint.servo
+target/release/servo codegen "$model" > "$dir/passive_arm_joint.rs"
+"$dir/venv/bin/python" benches/peers/arm_casadi.py "$dir" "$dir/passive_arm_joint.rs" > /dev/null
+cc -O2 -DARM -o "$dir/arm_projected_peer" benches/peers/newton_ie.c "$dir/arm_projected.c" \
+    -I"$dir" -lm
+cc -O2 -DARM -DUNSCALED -o "$dir/arm_projected_unscaled_peer" benches/peers/newton_ie.c \
+    "$dir/arm_projected.c" -I"$dir" -lm
+servo=$("$timing" --exact --reps "$reps" arm/projected arm/projected/fixed 2> /dev/null)
+peer=$("$dir/arm_projected_peer" "$reps" 2> "$dir/arm_projected_peer.stderr")
+compare arm/projected "$servo" "$peer"
+# The same peer factoring the Newton matrix unscaled, as the crane's peer does (its pivots
+# may differ; its iterations do not).
+unscaled=$("$dir/arm_projected_unscaled_peer" "$reps" 2> "$dir/arm_projected_unscaled_peer.stderr")
+echo "$unscaled"
+awk -v s="$(field "$servo" arm/projected/fixed ns_per_step)" \
+    -v p="$(field "$unscaled" arm/projected/casadi_unscaled ns_per_step)" \
+    'BEGIN { if (s != "" && p != "") printf "arm/projected/fixed servo/casadi_unscaled ratio=%.3f\n", s / p }'
+target/release/servo solve "$model" --traj 'z=smoothstep(0.3,1.3,0,2,4)' --dt 0.01 \
+    --t-end 10 --formulation projected --method implicit-euler --no-verify \
+    --out "$dir/arm_projected_servo.csv" 2> /dev/null
+for peer in arm_projected_peer arm_projected_unscaled_peer; do
+    awk -F, -v peer="$(grep '^# final state:' "$dir/$peer.stderr")" -v name="$peer" '
+        NR == 1 && $0 !~ /^t,a,b,der\(a\),der\(b\),T,newton_iterations/ { bad = 1 }
+        NR > 1 { iters += $7; last = $0 }  # the row of t = 0 has 0 iterations
+        END {
+            if (bad) { print "arm/projected: unexpected columns in servo solve'"'"'s CSV"; exit }
+            split(last, s, ","); split(peer, p, " ")
+            d = 0
+            for (j = 1; j <= 5; j++) { x = p[j + 3] - s[j + 1]; if (x < 0) x = -x; if (x > d) d = x }
+            printf "arm/projected servo solve (tape) newton_iters_per_step=%.3f; final state max|%s - servo|=%.1e\n",
+                iters / (NR - 2), name, d
+        }' "$dir/arm_projected_servo.csv"
 done
