@@ -17,7 +17,7 @@ cd "$(dirname "$0")/.."
 cases=("$@")
 if [ ${#cases[@]} -eq 0 ]; then
     cases=(mass_on_car/original mass_on_car/original/fixed mass_on_car/original/hand
-        mass_on_car/original/hand_solver)
+        mass_on_car/original/hand_solver mass_on_car/original/hand_solver/servo_reference)
 fi
 cargo build --release -q -p models --example step_timing
 bin=target/release/examples/step_timing
@@ -26,7 +26,7 @@ trap 'rm -f "$out"' EXIT
 for case in "${cases[@]}"; do
     valgrind --tool=callgrind --callgrind-out-file="$out" "$bin" --exact --reps 1 "$case" \
         > /dev/null 2>&1
-    if [[ "$case" == */hand_solver ]]; then
+    if [[ "$case" == */hand_solver* ]]; then
         symbol='HandSolver as step_timing::Case>::run'
     elif [[ "$case" == */fixed ]]; then
         symbol='step_timing::fixed_steps'

@@ -65,7 +65,7 @@ use servo_model::FormulationKind;
 use servo_runtime::tape::TapeDae;
 use servo_runtime::{
     Buffers, Dae, FixedEuler, Integrator, Method, NewtonOptions, PreparedSmoothstep, Smoothstep,
-    Sparsity, consistent_initial_values,
+    Sparsity, Trajectory, consistent_initial_values,
 };
 use servo_seed::experiments::crane;
 
@@ -288,9 +288,14 @@ fn check_hand() -> Result<(f64, f64), String> {
 /// rate estimate θ/(1−θ)‖Δ‖ (the first update: ‖Δ‖) is within 1e-10 in the weighted norm
 /// max_j Δt^(k_j−1)|Δ_j|/(1+|w_j|) (indices k = 1, 1, 2, 2, 3, as the compiler derives), or
 /// when the residual is at the rounding level, |F_r| ≤ 16ε(1 + Σ_c |J_rc|(1 + |w_c|)).
+///
+/// With `reference` set (`/hand_solver/servo_reference`), z_d comes from servo's prepared
+/// smoothstep instead of the monomial: the same solver with the runtime's reference, so the
+/// difference to `/fixed` is the step's own overhead.
 struct HandSolver {
     name: String,
     w_end: [f64; 5],
+    reference: Option<PreparedSmoothstep>,
 }
 
 /// z_d = 0.5 + 2 p₄(t/10), p₄(τ) = τ⁵(126 − 420τ + 540τ² − 315τ³ + 70τ⁴), τ clamped.
@@ -387,7 +392,14 @@ impl Case for HandSolver {
         let (mut g, mut dx) = ([0.0; 5], [0.0; 5]);
         let mut iterations = 0;
         for step in 1..=STEPS {
-            let zd = hand_reference(step as f64 * h);
+            let zd = match &self.reference {
+                None => hand_reference(step as f64 * h),
+                Some(traj) => {
+                    let mut zd = [0.0];
+                    traj.derivatives(step as f64 * h, &mut zd);
+                    zd[0]
+                }
+            };
             let wn = w;
             hand_residual(&w, &wn, inv_h, zd, &mut g);
             let mut previous = f64::INFINITY;
@@ -451,6 +463,7 @@ fn check_hand_solver() -> Result<f64, String> {
     let mut hand = HandSolver {
         name: "hand_solver".into(),
         w_end: [0.0; 5],
+        reference: None,
     };
     generated.run()?;
     hand.run()?;
@@ -913,6 +926,12 @@ fn groups() -> Vec<Group> {
             g.extra.push(Box::new(HandSolver {
                 name: format!("{name}/hand_solver"),
                 w_end: [0.0; 5],
+                reference: None,
+            }));
+            g.extra.push(Box::new(HandSolver {
+                name: format!("{name}/hand_solver/servo_reference"),
+                w_end: [0.0; 5],
+                reference: Some(moc.prepare()),
             }));
             g.extra.push(Box::new(FixedCase::<
                 _,
@@ -1214,6 +1233,15 @@ fn main() {
     ) {
         println!(
             "mass_on_car/original fixed/hand_solver ratio={:.3}",
+            g.ns_per_step / h.ns_per_step
+        );
+    }
+    if let (Some(g), Some(h)) = (
+        get("mass_on_car/original/fixed"),
+        get("mass_on_car/original/hand_solver/servo_reference"),
+    ) {
+        println!(
+            "mass_on_car/original fixed/hand_solver_servo_reference ratio={:.3}",
             g.ns_per_step / h.ns_per_step
         );
     }

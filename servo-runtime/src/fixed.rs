@@ -165,6 +165,10 @@ impl<D: Dae, const N: usize, const K: usize> FixedEuler<D, N, K> {
     }
 
     /// [`FixedEuler::step`] with `known(t, k)` filling the known signals at the new time.
+    // Inlined into the caller's loop, the step keeps its state in registers across the call
+    // boundary and the closure is inlined too (about 30 instructions a step on the
+    // mass-on-car, `benches/callgrind.sh`).
+    #[inline(always)]
     pub fn step_with<F: FnOnce(f64, &mut [f64; K])>(
         &mut self,
         dt: f64,
