@@ -11,14 +11,14 @@
  * residual is at the rounding level |F_r| <= 16 eps (1 + sum_c |J_rc| (1 + |w_c|)). The time
  * advances as the runtime's, t <- t + h.
  *
- * With -DSCALED (the default of -DARM; -DUNSCALED turns it off) the factorization is the
- * runtime's exactly (servo-runtime/src/fixed.rs and linalg.rs): column j scaled by the power of
+ * By default (SCALED; -DUNSCALED turns it off, the case name then ends in /casadi_unscaled) the
+ * factorization is the runtime's exactly (servo-runtime/src/fixed.rs and linalg.rs): column j scaled by the power of
  * two s_j with s_j h^(k_j - 1) in [1, 2), every row by the power of two that brings its largest
  * entry into [1, 2), a pivot no larger than N eps times the largest entry counted as singular,
  * a row whose multiplier is zero left alone; the right-hand side scaled by the rows' factors,
- * the update by the columns'. Without it (the crane's figures in
- * BENCHMARKS.md) the peer factors the Newton matrix as it is: the pivots may then differ, the
- * iterations and the states (to rounding) do not.
+ * the update by the columns'. Without it the peer factors the Newton matrix as it is (the
+ * crane's figures in BENCHMARKS.md before 49ec644): the pivots may then differ, the iterations
+ * and the states (to rounding) do not.
  *
  * The runs are step_timing's: 1000 steps of dt = 0.01; the crane's load (0, -4) -> (1, -3) m
  * in 6 s (smoothsteps, s = 6) from the hanging rope at rest; the arm's driven joint
@@ -49,24 +49,26 @@
 static const int INDEX[N] = {1, 2, 2, 2, 3};
 static const int GENERATED_INDEX[] = MODEL_INDEX;
 _Static_assert(N == MODEL_N && KN == MODEL_KN, "the generated sizes differ from N and KN");
-#ifndef UNSCALED
-#define SCALED
-#define NAME "arm/projected/casadi"
-#else
-#define NAME "arm/projected/casadi_unscaled"
-#endif
+#define CASE "arm/projected"
 #elif defined(SUBSTITUTED)
 #include "crane_substituted.h"
 #define N 7
 #define KN 6
-#define NAME "crane/substituted/casadi"
+#define CASE "crane/substituted"
 static const int INDEX[N] = {1, 1, 2, 2, 1, 3, 3};
 #else
 #include "crane_original.h"
 #define N 11
 #define KN 2
-#define NAME "crane/original/casadi"
+#define CASE "crane/original"
 static const int INDEX[N] = {3, 3, 1, 1, 4, 4, 2, 2, 3, 5, 5};
+#endif
+/* The runtime's scaled factorization unless -DUNSCALED. */
+#ifndef UNSCALED
+#define SCALED
+#define NAME CASE "/casadi"
+#else
+#define NAME CASE "/casadi_unscaled"
 #endif
 
 #ifndef ARM

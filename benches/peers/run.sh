@@ -7,11 +7,16 @@
 # lines, `CASE servo/casadi ratio=` per servo case, a line where a servo case's Newton
 # iterations per step differ from the peer's (none: the loops agree), and for the arm the
 # largest difference between the peer's final state and `servo solve`'s (the tape on the
-# general integrator, same model, reference, dt and method). The arm's peer factors the Newton
-# matrix as the runtime does (newton_ie.c -DSCALED: index-weight column scaling and row
-# equilibration); the crane's, and `arm/projected/casadi_unscaled`, factor it unscaled.
+# general integrator, same model, reference, dt and method). Each peer factors the Newton
+# matrix as the runtime does (index-weight column scaling and row equilibration); a second
+# build of each, `MODEL/FORM/casadi_unscaled` (newton_ie.c -DUNSCALED), factors it unscaled.
 #
-#   bash benches/peers/run.sh [REPS]
+#   bash benches/peers/run.sh [REPS [ROUNDS]]
+#
+# Each comparison runs ROUNDS times (default 9), servo's cases and the peers in turn, each
+# invocation with REPS repetitions (default 31) of which it reports the median; the figures
+# printed are the medians over the rounds, so a disturbance of one invocation does not decide
+# a ratio.
 #
 # Optional, not part of CI: installs casadi from PyPI into a virtual environment under
 # target/peers (python3 with venv and pip), builds with cc, needs network access once. The
@@ -20,6 +25,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 reps=${1:-31}
+rounds=${2:-9}
 dir=target/peers
 mkdir -p "$dir"
 if [ ! -x "$dir/venv/bin/python" ]; then
@@ -30,15 +36,20 @@ cargo build --release -q -p models --example step_timing
 cargo build --release -q -p servo-cli
 timing=target/release/examples/step_timing
 
-# The value of FIELD (ns_per_step, newton_iters_per_step) on the line of case NAME in TEXT.
-field() { grep -F "$2 " <<< "$1" | sed -n "s/.*$3=\([0-9.]*\).*/\1/p" | head -1 || true; }
+# The median of FIELD (ns_per_step, newton_iters_per_step) over the lines of case NAME in TEXT.
+field() {
+    grep -F "$2 " <<< "$1" | sed -n "s/.*$3=\([0-9.]*\).*/\1/p" | sort -g |
+        awk '{ v[NR] = $1 } END { if (NR) print v[int((NR + 1) / 2)] }' || true
+}
 
-# compare CASE SERVO PEER: the output of step_timing for CASE and CASE/fixed and the peer's
+# compare CASE SERVO PEER: the medians of step_timing's CASE and CASE/fixed and of the peer
 # (CASE/casadi), the ratios, and the iterations' check.
 compare() {
     local case=$1 servo=$2 peer=$3 c
-    echo "$servo"
-    echo "$peer"
+    for c in "$case" "$case/fixed"; do
+        echo "$c ns_per_step=$(field "$servo" "$c" ns_per_step) newton_iters_per_step=$(field "$servo" "$c" newton_iters_per_step) (median of $rounds rounds)"
+    done
+    echo "$case/casadi ns_per_step=$(field "$peer" "$case/casadi" ns_per_step) newton_iters_per_step=$(field "$peer" "$case/casadi" newton_iters_per_step) (median of $rounds rounds)"
     local p pi
     p=$(field "$peer" "$case/casadi" ns_per_step)
     pi=$(field "$peer" "$case/casadi" newton_iters_per_step)
@@ -52,6 +63,15 @@ compare() {
     done
 }
 
+# unscaled CASE SERVO PEER: FixedEuler against the peer that factors the Newton matrix
+# unscaled (CASE/casadi_unscaled).
+unscaled() {
+    echo "$1/casadi_unscaled ns_per_step=$(field "$3" "$1/casadi_unscaled" ns_per_step) (median of $rounds rounds)"
+    awk -v s="$(field "$2" "$1/fixed" ns_per_step)" \
+        -v p="$(field "$3" "$1/casadi_unscaled" ns_per_step)" -v c="$1" \
+        'BEGIN { if (s != "" && p != "") printf "%s/fixed servo/casadi_unscaled ratio=%.3f\n", c, s / p }'
+}
+
 # The crane, original and substituted.
 for form in original substituted; do
     "$dir/venv/bin/python" benches/peers/crane_casadi.py "$dir" "$form" > /dev/null
@@ -59,9 +79,17 @@ for form in original substituted; do
     if [ "$form" = substituted ]; then flag=-DSUBSTITUTED; fi
     cc -O2 $flag -o "$dir/crane_${form}_peer" benches/peers/newton_ie.c "$dir/crane_$form.c" \
         -I"$dir" -lm
-    servo=$("$timing" --exact --reps "$reps" "crane/$form" "crane/$form/fixed" 2> /dev/null)
-    peer=$("$dir/crane_${form}_peer" "$reps" 2> "$dir/crane_${form}_peer.stderr")
+    cc -O2 $flag -DUNSCALED -o "$dir/crane_${form}_unscaled_peer" benches/peers/newton_ie.c \
+        "$dir/crane_$form.c" -I"$dir" -lm
+    servo="" peer="" bare=""
+    for r in $(seq "$rounds"); do
+        servo+=$'\n'$("$timing" --exact --reps "$reps" "crane/$form" "crane/$form/fixed" 2> /dev/null)
+        peer+=$'\n'$("$dir/crane_${form}_peer" "$reps" 2> "$dir/crane_${form}_peer.stderr")
+        bare+=$'\n'$("$dir/crane_${form}_unscaled_peer" "$reps" \
+            2> "$dir/crane_${form}_unscaled_peer.stderr")
+    done
     compare "crane/$form" "$servo" "$peer"
+    unscaled "crane/$form" "$servo" "$bare"
 done
 
 # The two-link arm with a passive joint, projected: 0.3 -> 1.3 rad in 2 s, s = 4.
@@ -72,16 +100,17 @@ cc -O2 -DARM -o "$dir/arm_projected_peer" benches/peers/newton_ie.c "$dir/arm_pr
     -I"$dir" -lm
 cc -O2 -DARM -DUNSCALED -o "$dir/arm_projected_unscaled_peer" benches/peers/newton_ie.c \
     "$dir/arm_projected.c" -I"$dir" -lm
-servo=$("$timing" --exact --reps "$reps" arm/projected arm/projected/fixed 2> /dev/null)
-peer=$("$dir/arm_projected_peer" "$reps" 2> "$dir/arm_projected_peer.stderr")
+servo="" peer="" bare=""
+for r in $(seq "$rounds"); do
+    servo+=$'\n'$("$timing" --exact --reps "$reps" arm/projected arm/projected/fixed 2> /dev/null)
+    peer+=$'\n'$("$dir/arm_projected_peer" "$reps" 2> "$dir/arm_projected_peer.stderr")
+    # The same peer factoring the Newton matrix unscaled (its pivots may differ; its
+    # iterations do not).
+    bare+=$'\n'$("$dir/arm_projected_unscaled_peer" "$reps" \
+        2> "$dir/arm_projected_unscaled_peer.stderr")
+done
 compare arm/projected "$servo" "$peer"
-# The same peer factoring the Newton matrix unscaled, as the crane's peer does (its pivots
-# may differ; its iterations do not).
-unscaled=$("$dir/arm_projected_unscaled_peer" "$reps" 2> "$dir/arm_projected_unscaled_peer.stderr")
-echo "$unscaled"
-awk -v s="$(field "$servo" arm/projected/fixed ns_per_step)" \
-    -v p="$(field "$unscaled" arm/projected/casadi_unscaled ns_per_step)" \
-    'BEGIN { if (s != "" && p != "") printf "arm/projected/fixed servo/casadi_unscaled ratio=%.3f\n", s / p }'
+unscaled arm/projected "$servo" "$bare"
 target/release/servo solve "$model" --traj 'z=smoothstep(0.3,1.3,0,2,4)' --dt 0.01 \
     --t-end 10 --formulation projected --method implicit-euler --no-verify \
     --out "$dir/arm_projected_servo.csv" 2> /dev/null
