@@ -9,7 +9,7 @@
 
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
-use servo_cas::{Op, Operand, Program};
+use servo_cas::{Func, Op, Operand, Program};
 use servo_runtime::{FormulationKind, OwnedPlan, Realization};
 
 use super::compiled::Compiled;
@@ -678,10 +678,24 @@ fn render(
         .enumerate()
         .filter(|(i, _)| used[*i])
         .map(|(_, (id, s))| quote! { let #id: f64 = #s; });
-    let temps = p.instructions.iter().enumerate().map(|(i, op)| {
+    let pairs = sin_cos_pairs(&p.instructions);
+    let temps = p.instructions.iter().enumerate().filter_map(|(i, op)| {
         let id = format_ident!("t{}", i);
-        let e = op_tokens(op, &names);
-        quote! { let #id: f64 = #e; }
+        match pairs[i] {
+            Pairing::First { partner, arg } => {
+                let (sin, cos) = match op {
+                    Op::Func(Func::Sin, _) => (id, format_ident!("t{}", partner)),
+                    _ => (format_ident!("t{}", partner), id),
+                };
+                let x = operand(&arg, &names);
+                Some(quote! { let (#sin, #cos): (f64, f64) = ::servo_runtime::math::sin_cos(#x); })
+            }
+            Pairing::Second => None,
+            Pairing::Alone => {
+                let e = op_tokens(op, &names);
+                Some(quote! { let #id: f64 = #e; })
+            }
+        }
     });
     let stores = p.outputs.iter().enumerate().map(|(i, o)| {
         let t = target(i);
@@ -689,6 +703,54 @@ fn render(
         quote! { #t = #v; }
     });
     quote! { #(#inputs)* #(#temps)* #(#stores)* }
+}
+
+/// How an instruction is emitted: on its own, or as one half of a sine and cosine of the
+/// same operand, computed together (`math::sin_cos`, one argument reduction) where the first
+/// of the two stands; the second's `let` is then left out (every use of it comes after it,
+/// so after the pair too).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Pairing {
+    Alone,
+    First { partner: usize, arg: Operand },
+    Second,
+}
+
+/// The sine–cosine pairs of `instructions` (each sine with the first cosine of its operand
+/// after it, or the other way round), in one pass.
+fn sin_cos_pairs(instructions: &[Op]) -> Vec<Pairing> {
+    // An operand as a key (a constant by its bits).
+    let key = |x: &Operand| match *x {
+        Operand::Temp(i) => (0u8, u64::from(i)),
+        Operand::Input(i) => (1, u64::from(i)),
+        Operand::Const(c) => (2, c.to_bits()),
+    };
+    let mut pairs = vec![Pairing::Alone; instructions.len()];
+    // The unpaired sines and cosines so far, by function and operand.
+    let mut open: std::collections::HashMap<(Func, (u8, u64)), usize> = Default::default();
+    for (j, op) in instructions.iter().enumerate() {
+        let Op::Func(f @ (Func::Sin | Func::Cos), x) = op else {
+            continue;
+        };
+        let other = if *f == Func::Sin {
+            Func::Cos
+        } else {
+            Func::Sin
+        };
+        match open.remove(&(other, key(x))) {
+            Some(i) => {
+                pairs[i] = Pairing::First {
+                    partner: j,
+                    arg: *x,
+                };
+                pairs[j] = Pairing::Second;
+            }
+            None => {
+                open.entry((*f, key(x))).or_insert(j);
+            }
+        }
+    }
+    pairs
 }
 
 fn operands(op: &Op) -> Vec<&Operand> {
@@ -785,4 +847,39 @@ pub fn format(items: TokenStream) -> Result<String, String> {
     let file: syn::File =
         syn::parse2(items).map_err(|e| format!("generated code does not parse: {e}"))?;
     Ok(prettyplease::unparse(&file))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sines_and_cosines_of_one_operand_pair_up() {
+        let (x, y, c) = (Operand::Input(0), Operand::Temp(0), Operand::Const(0.5));
+        let instructions = [
+            Op::Sum {
+                plus: vec![x, c],
+                minus: vec![],
+            },
+            Op::Func(Func::Cos, y), // pairs with 4 (its sine comes later)
+            Op::Func(Func::Sin, x), // pairs with 5
+            Op::Func(Func::Sin, c), // no cosine of 0.5
+            Op::Func(Func::Sin, y),
+            Op::Func(Func::Cos, x),
+            Op::Func(Func::Cos, Operand::Input(1)), // no sine of input 1
+        ];
+        let pairs = sin_cos_pairs(&instructions);
+        assert_eq!(
+            pairs,
+            [
+                Pairing::Alone,
+                Pairing::First { partner: 4, arg: y },
+                Pairing::First { partner: 5, arg: x },
+                Pairing::Alone,
+                Pairing::Second,
+                Pairing::Second,
+                Pairing::Alone,
+            ]
+        );
+    }
 }
