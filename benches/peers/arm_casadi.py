@@ -17,7 +17,8 @@ with CasADi SX symbols for w, wdot and k and floats for the parameters (their de
 the generated `Default`) and the invariants (`eval_invariants` evaluated in floating point, the
 same operations in the same order as the generated Rust). The expressions are servo's own Rust
 text: + - * / and `::servo_runtime::math::f(...)` (sin, cos, tan, exp, ln, sqrt, abs, powi,
-powf) read the same in Python. Nothing in it is specific to the arm but the names.
+powf, and the pair sin_cos) read the same in Python. Nothing in it is specific to the arm but
+the names.
 """
 import math
 import os
@@ -50,6 +51,7 @@ class _Math:
         self.ln = self._f(math.log, ca.log)
         self.sqrt = self._f(math.sqrt, ca.sqrt)
         self.abs = self._f(abs, ca.fabs)
+        self.sin_cos = lambda x: (self.sin(x), self.cos(x))
 
     @staticmethod
     def powi(x, n):
@@ -109,6 +111,9 @@ def _expr(rust):
 
 
 LET = re.compile(r"^let ([A-Za-z_][A-Za-z0-9_]*): f64 = (.*)$")
+# `let (ts, tc): (f64, f64) = ::servo_runtime::math::sin_cos(x)`: a sine and a cosine of one
+# operand, computed together.
+LET_PAIR = re.compile(r"^let \(([A-Za-z_][A-Za-z0-9_]*), ([A-Za-z_][A-Za-z0-9_]*)\): \(f64, f64\) = (.*)$")
 STORE = re.compile(r"^(f|out)\[(\d+)(?:usize)?\] = (.*)$")
 
 
@@ -119,6 +124,10 @@ def _run(body, env, store_name, size):
         m = LET.match(s)
         if m:
             env[m.group(1)] = eval(_expr(m.group(2)), env)
+            continue
+        m = LET_PAIR.match(s)
+        if m:
+            env[m.group(1)], env[m.group(2)] = eval(_expr(m.group(3)), env)
             continue
         m = STORE.match(s)
         if m and m.group(1) == store_name:
