@@ -308,6 +308,7 @@ struct Work<'b> {
     last_wdot: &'b mut [f64],
 }
 
+#[inline]
 fn split<'b>(real: &'b mut [f64], n: usize, kn: usize) -> Work<'b> {
     let (w, r) = real.split_at_mut(n);
     let (history, r) = r.split_at_mut(HISTORY * n);
@@ -352,6 +353,7 @@ struct Picks<'b> {
     slots: &'b mut [usize],
 }
 
+#[inline]
 fn split_picks(pivots: &mut [usize], n: usize) -> Picks<'_> {
     let (lu, r) = pivots.split_at_mut(3 * n);
     let (pick, r) = r.split_at_mut(n);

@@ -119,6 +119,7 @@ pub(crate) fn equilibrate_rows_inline(a: &mut [f64], n: usize, row_scale: &mut [
 }
 
 /// Solve `A x = b` in place with the factors of [`lu_factor`].
+#[inline]
 pub fn lu_solve(lu: &[f64], n: usize, piv: &[usize], b: &mut [f64]) {
     for k in 0..n {
         let p = piv[k];
