@@ -229,6 +229,13 @@ impl Structure {
     }
 }
 
+/// `sign · m[rows, cols]` of the row-major n × n matrix `m`, row-major.
+fn submatrix(m: &[f64], n: usize, rows: &[usize], cols: &[usize], sign: f64) -> Vec<f64> {
+    rows.iter()
+        .flat_map(|&r| cols.iter().map(move |&c| sign * m[r * n + c]))
+        .collect()
+}
+
 /// A dense row-major solve `A X = B` (A k×k, B k×m) in place into B.
 fn solve_dense(
     a: &mut [f64],
@@ -273,18 +280,8 @@ fn zero_dynamics<D: Dae>(
     }
     let (nc, nm, nh, d) = (s.candidates.len(), s.mu.len(), s.hidden.len(), s.d());
     // δμ = −L_μ⁻¹ L_x δx.
-    let mut l_mu: Vec<f64> = s
-        .last_rows
-        .iter()
-        .flat_map(|&r| s.mu.iter().map(move |&c| (r, c)))
-        .map(|(r, c)| dw[r * n + c])
-        .collect();
-    let mut mu_x: Vec<f64> = s
-        .last_rows
-        .iter()
-        .flat_map(|&r| s.candidates.iter().map(move |&c| (r, c)))
-        .map(|(r, c)| -dw[r * n + c])
-        .collect();
+    let mut l_mu = submatrix(&dw, n, &s.last_rows, &s.mu, 1.0);
+    let mut mu_x = submatrix(&dw, n, &s.last_rows, &s.candidates, -1.0);
     solve_dense(
         &mut l_mu,
         nm,
@@ -293,12 +290,7 @@ fn zero_dynamics<D: Dae>(
         "the rows fixing the inputs and multipliers",
     )?;
     // δẋ = Ã δx, E Ã = −(J_x + J_μ (∂μ/∂x)).
-    let mut e: Vec<f64> = s
-        .differential_rows
-        .iter()
-        .flat_map(|&r| s.candidates.iter().map(move |&c| (r, c)))
-        .map(|(r, c)| dwdot[r * n + c])
-        .collect();
+    let mut e = submatrix(&dwdot, n, &s.differential_rows, &s.candidates, 1.0);
     let mut a = vec![0.0; nc * nc];
     for (i, &r) in s.differential_rows.iter().enumerate() {
         for (j, &c) in s.candidates.iter().enumerate() {
@@ -312,18 +304,8 @@ fn zero_dynamics<D: Dae>(
     solve_dense(&mut e, nc, &mut a, nc, "the derivative part of the motion")?;
     // The manifold H = 0: δx_pick = T δξ, T = −H_pick⁻¹ H_free.
     let pos = |c: usize| s.candidates.iter().position(|&x| x == c).unwrap_or(0);
-    let mut h_pick: Vec<f64> = s
-        .hidden
-        .iter()
-        .flat_map(|&r| s.picks.iter().map(move |&c| (r, c)))
-        .map(|(r, c)| dw[r * n + c])
-        .collect();
-    let mut tmat: Vec<f64> = s
-        .hidden
-        .iter()
-        .flat_map(|&r| s.free.iter().map(move |&c| (r, c)))
-        .map(|(r, c)| -dw[r * n + c])
-        .collect();
+    let mut h_pick = submatrix(&dw, n, &s.hidden, &s.picks, 1.0);
+    let mut tmat = submatrix(&dw, n, &s.hidden, &s.free, -1.0);
     solve_dense(
         &mut h_pick,
         nh,
