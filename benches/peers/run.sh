@@ -72,45 +72,37 @@ unscaled() {
         'BEGIN { if (s != "" && p != "") printf "%s/fixed servo/casadi_unscaled ratio=%.3f\n", c, s / p }'
 }
 
+# measure CASE NAME CFLAGS: the peer of $dir/NAME.c built twice (the runtime's scaled
+# factorization, and -DUNSCALED: its pivots may differ, its iterations do not), step_timing's
+# CASE and CASE/fixed and the two peers run in turn ROUNDS times, and the comparisons.
+measure() {
+    local case=$1 name=$2 flags=$3 r servo="" peer="" bare=""
+    # $flags unquoted: zero or more words.
+    cc -O2 $flags -o "$dir/${name}_peer" benches/peers/newton_ie.c "$dir/$name.c" -I"$dir" -lm
+    cc -O2 $flags -DUNSCALED -o "$dir/${name}_unscaled_peer" benches/peers/newton_ie.c \
+        "$dir/$name.c" -I"$dir" -lm
+    for r in $(seq "$rounds"); do
+        servo+=$'\n'$("$timing" --exact --reps "$reps" "$case" "$case/fixed" 2> /dev/null)
+        peer+=$'\n'$("$dir/${name}_peer" "$reps" 2> "$dir/${name}_peer.stderr")
+        bare+=$'\n'$("$dir/${name}_unscaled_peer" "$reps" 2> "$dir/${name}_unscaled_peer.stderr")
+    done
+    compare "$case" "$servo" "$peer"
+    unscaled "$case" "$servo" "$bare"
+}
+
 # The crane, original and substituted.
 for form in original substituted; do
     "$dir/venv/bin/python" benches/peers/crane_casadi.py "$dir" "$form" > /dev/null
     flag=""
     if [ "$form" = substituted ]; then flag=-DSUBSTITUTED; fi
-    cc -O2 $flag -o "$dir/crane_${form}_peer" benches/peers/newton_ie.c "$dir/crane_$form.c" \
-        -I"$dir" -lm
-    cc -O2 $flag -DUNSCALED -o "$dir/crane_${form}_unscaled_peer" benches/peers/newton_ie.c \
-        "$dir/crane_$form.c" -I"$dir" -lm
-    servo="" peer="" bare=""
-    for r in $(seq "$rounds"); do
-        servo+=$'\n'$("$timing" --exact --reps "$reps" "crane/$form" "crane/$form/fixed" 2> /dev/null)
-        peer+=$'\n'$("$dir/crane_${form}_peer" "$reps" 2> "$dir/crane_${form}_peer.stderr")
-        bare+=$'\n'$("$dir/crane_${form}_unscaled_peer" "$reps" \
-            2> "$dir/crane_${form}_unscaled_peer.stderr")
-    done
-    compare "crane/$form" "$servo" "$peer"
-    unscaled "crane/$form" "$servo" "$bare"
+    measure "crane/$form" "crane_$form" "$flag"
 done
 
 # The two-link arm with a passive joint, projected: 0.3 -> 1.3 rad in 2 s, s = 4.
 model=docs/examples/passive_arm_joint.servo
 target/release/servo codegen "$model" > "$dir/passive_arm_joint.rs"
 "$dir/venv/bin/python" benches/peers/arm_casadi.py "$dir" "$dir/passive_arm_joint.rs" > /dev/null
-cc -O2 -DARM -o "$dir/arm_projected_peer" benches/peers/newton_ie.c "$dir/arm_projected.c" \
-    -I"$dir" -lm
-cc -O2 -DARM -DUNSCALED -o "$dir/arm_projected_unscaled_peer" benches/peers/newton_ie.c \
-    "$dir/arm_projected.c" -I"$dir" -lm
-servo="" peer="" bare=""
-for r in $(seq "$rounds"); do
-    servo+=$'\n'$("$timing" --exact --reps "$reps" arm/projected arm/projected/fixed 2> /dev/null)
-    peer+=$'\n'$("$dir/arm_projected_peer" "$reps" 2> "$dir/arm_projected_peer.stderr")
-    # The same peer factoring the Newton matrix unscaled (its pivots may differ; its
-    # iterations do not).
-    bare+=$'\n'$("$dir/arm_projected_unscaled_peer" "$reps" \
-        2> "$dir/arm_projected_unscaled_peer.stderr")
-done
-compare arm/projected "$servo" "$peer"
-unscaled arm/projected "$servo" "$bare"
+measure arm/projected arm_projected -DARM
 target/release/servo solve "$model" --traj 'z=smoothstep(0.3,1.3,0,2,4)' --dt 0.01 \
     --t-end 10 --formulation projected --method implicit-euler --no-verify \
     --out "$dir/arm_projected_servo.csv" 2> /dev/null
