@@ -208,8 +208,9 @@ fn no_output_overwrites_an_input_or_another_output() {
 #[test]
 fn outputs_keep_links_modes_and_special_files() {
     let dir = scratch("special_outputs");
-    let solve_to = |out: &Path| {
-        let (status, _, err) = servo_status(&[
+    // A solve with `--out out` that succeeds; its stdout.
+    let solve = |out: &str| {
+        let (status, stdout, err) = servo_status(&[
             "solve",
             CAR,
             "--traj",
@@ -218,9 +219,13 @@ fn outputs_keep_links_modes_and_special_files() {
             "0.01",
             "--no-verify",
             "--out",
-            out.to_str().unwrap(),
+            out,
         ]);
         assert_eq!(status, Some(0), "{err}");
+        stdout
+    };
+    let solve_to = |out: &Path| {
+        solve(out.to_str().unwrap());
     };
     // A symbolic link: the file it points to is written, the link stays.
     let real = dir.join("real.csv");
@@ -274,33 +279,9 @@ fn outputs_keep_links_modes_and_special_files() {
     assert!(reader.join().unwrap().starts_with("t,"));
     assert!(std::fs::metadata(&fifo).unwrap().file_type().is_fifo());
     // /dev/stdout into a pipe: written, not replaced.
-    let (ok, out, err) = servo(&[
-        "solve",
-        CAR,
-        "--traj",
-        TRAJ,
-        "--dt",
-        "0.01",
-        "--no-verify",
-        "--out",
-        "/dev/stdout",
-    ]);
-    assert!(ok, "{err}");
-    assert!(out.starts_with("t,"));
+    assert!(solve("/dev/stdout").starts_with("t,"));
     // `-` is stdout, not a file named `-`.
-    let (ok, out, err) = servo(&[
-        "solve",
-        CAR,
-        "--traj",
-        TRAJ,
-        "--dt",
-        "0.01",
-        "--no-verify",
-        "--out",
-        "-",
-    ]);
-    assert!(ok, "{err}");
-    assert!(out.starts_with("t,"));
+    assert!(solve("-").starts_with("t,"));
     assert!(!Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../-")).exists());
     // No temporary file stays anywhere.
     let left: Vec<String> = std::fs::read_dir(&dir)
