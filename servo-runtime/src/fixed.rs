@@ -239,9 +239,7 @@ impl<D: Dae, const N: usize, const K: usize> FixedEuler<D, N, K> {
         self.steps = step;
         Ok(stats)
     }
-}
 
-impl<D: Dae, const N: usize, const K: usize> FixedEuler<D, N, K> {
     /// Form and factor the Newton matrix `∂F/∂w + scale ∂F/∂ẇ` at the trial iterate. Kept
     /// out of line: inlined into the step, its constant part (a model with constant
     /// Jacobians) was computed on every step before the branch that skips it.
@@ -267,15 +265,7 @@ impl<D: Dae, const N: usize, const K: usize> FixedEuler<D, N, K> {
             self.factored_dt = f64::NAN;
             return Err(err);
         }
-        // The swaps applied in turn to the row indices: where each row of the factors came
-        // from (the swaps' composition, so a solve reads its right-hand side in that order
-        // instead of swapping it).
-        for (i, o) in self.order.iter_mut().enumerate() {
-            *o = i;
-        }
-        for k in 0..N {
-            self.order.swap(k, self.pivots[k].min(N - 1));
-        }
+        row_order(&self.pivots, &mut self.order);
         // Factors kept across steps carry their scales, so an update solves with −F as it
         // is and returns Δw unscaled.
         self.folded = self.constant
@@ -352,6 +342,18 @@ impl<D: Dae, const N: usize, const K: usize> System for Stage<'_, D, N, K> {
                 .sum();
             e.f[r].abs() <= tol * (1.0 + row)
         })
+    }
+}
+
+/// The row swaps of an LU factorization applied in turn to the row indices: where each row of
+/// the factors came from (the swaps' composition, so a solve reads its right-hand side in that
+/// order instead of swapping it).
+fn row_order<const N: usize>(pivots: &[usize; N], order: &mut [usize; N]) {
+    for (i, o) in order.iter_mut().enumerate() {
+        *o = i;
+    }
+    for k in 0..N {
+        order.swap(k, pivots[k].min(N - 1));
     }
 }
 
@@ -436,10 +438,8 @@ mod tests {
         equilibrate_rows_inline(lu.as_flattened_mut(), N, &mut row_scale);
         let mut pivots = [0; N];
         lu_factor_inline(lu.as_flattened_mut(), N, &mut pivots).unwrap();
-        let mut order: [usize; N] = core::array::from_fn(|i| i);
-        for k in 0..N {
-            order.swap(k, pivots[k].min(N - 1));
-        }
+        let mut order = [0; N];
+        row_order(&pivots, &mut order);
         (lu, row_scale, order)
     }
 
