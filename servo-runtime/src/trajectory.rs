@@ -205,7 +205,7 @@ fn step_value(coefficients: &[f64], tau: f64) -> f64 {
             match coefficients.len() {
                 $($len => {
                     if let Ok(c) = <&[f64; $len]>::try_from(coefficients) {
-                        return step_value_fixed(c, tau);
+                        return horner_value(c, tau);
                     }
                 })*
                 _ => {}
@@ -213,23 +213,19 @@ fn step_value(coefficients: &[f64], tau: f64) -> f64 {
         };
     }
     unrolled!(1 2 3 4 5 6 7 8 9);
+    horner_value(coefficients, tau)
+}
+
+/// [`step_value`]'s sum: inlined, so a length known where it is called unrolls the loop and
+/// the power.
+#[inline(always)]
+fn horner_value(coefficients: &[f64], tau: f64) -> f64 {
     let u = 1.0 - tau;
     let mut acc = 0.0;
     for c in coefficients.iter().rev() {
         acc = acc * u + c;
     }
     acc * powi(tau, coefficients.len())
-}
-
-/// [`step_value`] for `L` coefficients.
-#[inline(always)]
-fn step_value_fixed<const L: usize>(coefficients: &[f64; L], tau: f64) -> f64 {
-    let u = 1.0 - tau;
-    let mut acc = 0.0;
-    for c in coefficients.iter().rev() {
-        acc = acc * u + c;
-    }
-    acc * powi(tau, L)
 }
 
 /// `out[k] = C(s+k, k)` for k = 0 … s: C(2s, s) first, then C(s+k−1, k−1) = C(s+k, k) k/(s+k)
