@@ -653,12 +653,13 @@ impl<D: Dae + Clone> Case for DaeCase<D> {
 }
 
 /// A generated model on [`FixedEuler`] (arrays sized at compile time), with the same
-/// reference and initial values as its [`DaeCase`].
-struct FixedCase<D, const N: usize, const K: usize> {
+/// reference and initial values as its [`DaeCase`]; its `M` references in an array, as the
+/// runtime guide's loop has them (`docs/runtime.md`, "The fastest loop").
+struct FixedCase<D, const N: usize, const K: usize, const M: usize> {
     case: DaeCase<D>,
 }
 
-impl<D: Dae + Clone, const N: usize, const K: usize> FixedCase<D, N, K> {
+impl<D: Dae + Clone, const N: usize, const K: usize, const M: usize> FixedCase<D, N, K, M> {
     fn new(
         name: impl Into<String>,
         dae: D,
@@ -675,10 +676,10 @@ impl<D: Dae + Clone, const N: usize, const K: usize> FixedCase<D, N, K> {
 /// count it: [`STEPS`] steps with the reference evaluated in each. Returns the Newton
 /// iterations.
 #[inline(never)]
-fn fixed_steps<D: Dae, const N: usize, const K: usize>(
+fn fixed_steps<D: Dae, const N: usize, const K: usize, const M: usize>(
     euler: &mut FixedEuler<D, N, K>,
-    trajs: &[PreparedSmoothstep],
-    orders: &[usize],
+    trajs: &[PreparedSmoothstep; M],
+    orders: &[usize; M],
 ) -> Result<usize, String> {
     let mut iterations = 0;
     for _ in 0..STEPS {
@@ -690,7 +691,9 @@ fn fixed_steps<D: Dae, const N: usize, const K: usize>(
     Ok(iterations)
 }
 
-impl<D: Dae + Clone, const N: usize, const K: usize> Case for FixedCase<D, N, K> {
+impl<D: Dae + Clone, const N: usize, const K: usize, const M: usize> Case
+    for FixedCase<D, N, K, M>
+{
     fn name(&self) -> &str {
         &self.case.name
     }
@@ -712,8 +715,14 @@ impl<D: Dae + Clone, const N: usize, const K: usize> Case for FixedCase<D, N, K>
             w0,
         )
         .map_err(|e| e.to_string())?;
+        let trajs: &[PreparedSmoothstep; M] = c.trajs[..]
+            .try_into()
+            .map_err(|_| "M is not the number of references")?;
+        let orders: &[usize; M] = c.orders[..]
+            .try_into()
+            .map_err(|_| "M is not the number of references")?;
         let start = Instant::now();
-        let iterations = fixed_steps(&mut euler, &c.trajs, &c.orders)?;
+        let iterations = fixed_steps(&mut euler, trajs, orders)?;
         let elapsed = start.elapsed().as_nanos() as f64;
         black_box(euler.state());
         c.w_end.copy_from_slice(euler.state());
@@ -937,6 +946,7 @@ fn groups() -> Vec<Group> {
                 _,
                 { models::MassOnCarOriginal::N },
                 { models::MassOnCarOriginal::KNOWN },
+                { models::MassOnCarOriginal::REFERENCE_ORDERS.len() },
             >::new(
                 format!("{name}/fixed"),
                 p.original(),
@@ -1035,6 +1045,7 @@ fn groups() -> Vec<Group> {
                 _,
                 { models::CraneOriginal::N },
                 { models::CraneOriginal::KNOWN },
+                { models::CraneOriginal::REFERENCE_ORDERS.len() },
             >::new(
                 fixed, p.original(), trajs.clone(), guess
             )),
@@ -1042,6 +1053,7 @@ fn groups() -> Vec<Group> {
                 _,
                 { models::CraneSubstituted::N },
                 { models::CraneSubstituted::KNOWN },
+                { models::CraneSubstituted::REFERENCE_ORDERS.len() },
             >::new(
                 fixed, p.substituted(), trajs.clone(), guess
             )),
@@ -1066,6 +1078,7 @@ fn groups() -> Vec<Group> {
         _,
         { PassiveArmJointProjected::N },
         { PassiveArmJointProjected::KNOWN },
+        { PassiveArmJointProjected::REFERENCE_ORDERS.len() },
     >::new(
         "arm/projected/fixed", p.projected(), arm, None
     )));

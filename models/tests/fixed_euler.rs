@@ -211,6 +211,16 @@ fn wrong_uses_are_refused() {
         0.0,
         [0.0; 4]
     )));
+    // A start that is not finite.
+    for (t0, bad_w0) in [(0.0, [f64::NAN, 0.0, 0.0, 0.0, 0.0]), (f64::INFINITY, w0)] {
+        assert!(bad(FixedEuler::<_, 5, 1>::new(
+            dae,
+            Method::ImplicitEuler,
+            options,
+            t0,
+            bad_w0
+        )));
+    }
     // Methods other than (linear) implicit Euler.
     for method in [Method::Bdf(2), Method::RadauIIA(3)] {
         assert!(bad(FixedEuler::<_, 5, 1>::new(

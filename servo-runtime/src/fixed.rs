@@ -78,7 +78,8 @@ pub struct FixedEuler<D: Dae, const N: usize, const K: usize> {
 
 impl<D: Dae, const N: usize, const K: usize> FixedEuler<D, N, K> {
     /// Start at `t0` with the state `w0` (use [`crate::consistent_initial_values`] for it).
-    /// Errors if the model's sizes are not `N` and `K`, if it has dummy derivatives (the
+    /// Errors if either is not finite, if the model's sizes are not `N` and `K`, if it has
+    /// dummy derivatives (the
     /// extended form: use [`crate::Integrator`]) or if `method` is not (linear) implicit
     /// Euler.
     pub fn new(
@@ -96,6 +97,13 @@ impl<D: Dae, const N: usize, const K: usize> FixedEuler<D, N, K> {
         if dae.dummy_derivatives().is_some() {
             return Err(SolveError::BadArgument(
                 "forms with dummy derivatives need the general Integrator",
+            ));
+        }
+        // A finite start keeps every accepted state finite (the acceptance test refuses a
+        // non-finite residual), which the first iterate of `step_with` relies on.
+        if !(w0.iter().all(|x| x.is_finite()) && t0.is_finite()) {
+            return Err(SolveError::BadArgument(
+                "the start time and state must be finite",
             ));
         }
         let linear = match method {
@@ -194,21 +202,35 @@ impl<D: Dae, const N: usize, const K: usize> FixedEuler<D, N, K> {
         let [alpha0, alpha1, ..] = BDF[0];
         // The first iterate: w_n, or for nonlinear models after the first step the line
         // through w_{n−1} and w_n (an affine system's update does not depend on it).
-        let extrapolate = !(self.constant || self.linear) && self.steps > 0;
-        for i in 0..N {
-            let mut b = 0.0;
-            b += alpha1 * self.w[i];
-            self.beta[i] = b;
-            let mut guess = 0.0;
-            if extrapolate {
-                let [c0, c1, ..] = EXTRAPOLATION[1];
-                guess += c0 * self.w[i];
-                guess += c1 * self.previous[i];
-            } else {
+        if self.constant {
+            // From w_n, ẇ = (α₀ w_n + α₁ w_n)/Δt = (w_n − w_n)/Δt is +0 for a finite w_n,
+            // which every state of a model with constant Jacobians is (see `new`).
+            for i in 0..N {
+                let mut b = 0.0;
+                b += alpha1 * self.w[i];
+                self.beta[i] = b;
+                let mut guess = 0.0;
                 guess += EXTRAPOLATION[0][0] * self.w[i];
+                self.trial[i] = guess;
+                self.trial_wdot[i] = 0.0;
             }
-            self.trial[i] = guess;
-            self.trial_wdot[i] = (alpha0 * guess + b) / dt;
+        } else {
+            let extrapolate = !self.linear && self.steps > 0;
+            for i in 0..N {
+                let mut b = 0.0;
+                b += alpha1 * self.w[i];
+                self.beta[i] = b;
+                let mut guess = 0.0;
+                if extrapolate {
+                    let [c0, c1, ..] = EXTRAPOLATION[1];
+                    guess += c0 * self.w[i];
+                    guess += c1 * self.previous[i];
+                } else {
+                    guess += EXTRAPOLATION[0][0] * self.w[i];
+                }
+                self.trial[i] = guess;
+                self.trial_wdot[i] = (alpha0 * guess + b) / dt;
+            }
         }
         self.dae
             .residual(t, &self.trial, &self.trial_wdot, &self.known, &mut self.f);
@@ -224,7 +246,6 @@ impl<D: Dae, const N: usize, const K: usize> FixedEuler<D, N, K> {
             e: self,
             t,
             dt,
-            scale: alpha0 / dt,
             alpha0,
             reuse,
         };
@@ -281,8 +302,6 @@ struct Stage<'e, D: Dae, const N: usize, const K: usize> {
     e: &'e mut FixedEuler<D, N, K>,
     t: f64,
     dt: f64,
-    /// α₀/Δt.
-    scale: f64,
     alpha0: f64,
     /// The stored factors are this step's.
     reuse: bool,
@@ -294,28 +313,29 @@ impl<D: Dae, const N: usize, const K: usize> System for Stage<'_, D, N, K> {
         if self.reuse || (!first && self.e.constant) {
             return Ok(());
         }
-        self.e.refactor(self.t, self.dt, self.scale)
+        self.e.refactor(self.t, self.dt, self.alpha0 / self.dt)
     }
 
     #[inline]
     fn update(&mut self) -> f64 {
         let e = &mut *self.e;
-        let mut rhs = e.f.map(|f| -f);
+        // Δw = −J⁻¹F: the solve with F itself, subtracted (a solve commutes with negation).
+        let mut rhs = e.f;
         if !e.folded {
             for i in 0..N {
                 rhs[i] *= e.row_scale[i];
             }
         }
-        let mut dx = lu_solve_array(&e.lu, &e.order, &rhs);
+        let mut minus_dx = lu_solve_array(&e.lu, &e.order, &rhs);
         if !e.folded {
             for i in 0..N {
-                dx[i] *= e.col_scale[i];
+                minus_dx[i] *= e.col_scale[i];
             }
         }
         let mut norm = NanMax::new();
         for i in 0..N {
-            let d = dx[i];
-            e.trial[i] += d;
+            let d = minus_dx[i];
+            e.trial[i] -= d;
             e.trial_wdot[i] = (self.alpha0 * e.trial[i] + e.beta[i]) / self.dt;
             norm.push(weighted(d, e.trial[i], e.weights[i]));
         }
