@@ -287,8 +287,8 @@ impl<D: Dae, const N: usize, const K: usize> FixedEuler<D, N, K> {
             return Err(err);
         }
         row_order(&self.pivots, &mut self.order);
-        // Factors kept across steps carry their scales, so an update solves with −F as it
-        // is and returns Δw unscaled.
+        // Factors kept across steps carry their scales, so an update solves with F as it
+        // is and returns −Δw unscaled.
         self.folded = self.constant
             && fold_scales(&mut self.lu, &self.order, &self.row_scale, &self.col_scale);
         self.factored_dt = if self.constant { dt } else { f64::NAN };
