@@ -79,9 +79,8 @@ pub struct FixedEuler<D: Dae, const N: usize, const K: usize> {
 impl<D: Dae, const N: usize, const K: usize> FixedEuler<D, N, K> {
     /// Start at `t0` with the state `w0` (use [`crate::consistent_initial_values`] for it).
     /// Errors if either is not finite, if the model's sizes are not `N` and `K`, if it has
-    /// dummy derivatives (the
-    /// extended form: use [`crate::Integrator`]) or if `method` is not (linear) implicit
-    /// Euler.
+    /// dummy derivatives (the extended form: use [`crate::Integrator`]) or if `method` is not
+    /// (linear) implicit Euler.
     pub fn new(
         dae: D,
         method: Method,
@@ -199,37 +198,16 @@ impl<D: Dae, const N: usize, const K: usize> FixedEuler<D, N, K> {
         }
         let t = self.t + dt;
         known(t, &mut self.known);
-        let [alpha0, alpha1, ..] = BDF[0];
-        // The first iterate: w_n, or for nonlinear models after the first step the line
-        // through w_{n−1} and w_n (an affine system's update does not depend on it).
+        let alpha0 = BDF[0][0];
         if self.constant {
+            self.first_iterate(false);
             // From w_n, ẇ = (α₀ w_n + α₁ w_n)/Δt = (w_n − w_n)/Δt is +0 for a finite w_n,
             // which every state of a model with constant Jacobians is (see `new`).
-            for i in 0..N {
-                let mut b = 0.0;
-                b += alpha1 * self.w[i];
-                self.beta[i] = b;
-                let mut guess = 0.0;
-                guess += EXTRAPOLATION[0][0] * self.w[i];
-                self.trial[i] = guess;
-                self.trial_wdot[i] = 0.0;
-            }
+            self.trial_wdot = [0.0; N];
         } else {
-            let extrapolate = !self.linear && self.steps > 0;
+            self.first_iterate(!self.linear && self.steps > 0);
             for i in 0..N {
-                let mut b = 0.0;
-                b += alpha1 * self.w[i];
-                self.beta[i] = b;
-                let mut guess = 0.0;
-                if extrapolate {
-                    let [c0, c1, ..] = EXTRAPOLATION[1];
-                    guess += c0 * self.w[i];
-                    guess += c1 * self.previous[i];
-                } else {
-                    guess += EXTRAPOLATION[0][0] * self.w[i];
-                }
-                self.trial[i] = guess;
-                self.trial_wdot[i] = (alpha0 * guess + b) / dt;
+                self.trial_wdot[i] = (alpha0 * self.trial[i] + self.beta[i]) / dt;
             }
         }
         self.dae
@@ -261,6 +239,28 @@ impl<D: Dae, const N: usize, const K: usize> FixedEuler<D, N, K> {
         Ok(stats)
     }
 
+    /// `β = α₁ w_n` and the first iterate: w_n, or with `extrapolate` (nonlinear models after
+    /// the first step) the line through w_{n−1} and w_n (an affine system's update does not
+    /// depend on it). Inlined, so the branch on `extrapolate` goes where it is a constant.
+    #[inline(always)]
+    fn first_iterate(&mut self, extrapolate: bool) {
+        let alpha1 = BDF[0][1];
+        for i in 0..N {
+            let mut b = 0.0;
+            b += alpha1 * self.w[i];
+            self.beta[i] = b;
+            let mut guess = 0.0;
+            if extrapolate {
+                let [c0, c1, ..] = EXTRAPOLATION[1];
+                guess += c0 * self.w[i];
+                guess += c1 * self.previous[i];
+            } else {
+                guess += EXTRAPOLATION[0][0] * self.w[i];
+            }
+            self.trial[i] = guess;
+        }
+    }
+
     /// Form and factor the Newton matrix `∂F/∂w + scale ∂F/∂ẇ` at the trial iterate. Kept
     /// out of line: inlined into the step, its constant part (a model with constant
     /// Jacobians) was computed on every step before the branch that skips it.
@@ -287,8 +287,8 @@ impl<D: Dae, const N: usize, const K: usize> FixedEuler<D, N, K> {
             return Err(err);
         }
         row_order(&self.pivots, &mut self.order);
-        // Factors kept across steps carry their scales, so an update solves with F as it
-        // is and returns −Δw unscaled.
+        // Factors kept across steps carry their scales, so an update solves with −F as it
+        // is and returns Δw unscaled.
         self.folded = self.constant
             && fold_scales(&mut self.lu, &self.order, &self.row_scale, &self.col_scale);
         self.factored_dt = if self.constant { dt } else { f64::NAN };
@@ -319,23 +319,22 @@ impl<D: Dae, const N: usize, const K: usize> System for Stage<'_, D, N, K> {
     #[inline]
     fn update(&mut self) -> f64 {
         let e = &mut *self.e;
-        // Δw = −J⁻¹F: the solve with F itself, subtracted (a solve commutes with negation).
-        let mut rhs = e.f;
+        let mut rhs = e.f.map(|f| -f);
         if !e.folded {
             for i in 0..N {
                 rhs[i] *= e.row_scale[i];
             }
         }
-        let mut minus_dx = lu_solve_array(&e.lu, &e.order, &rhs);
+        let mut dx = lu_solve_array(&e.lu, &e.order, &rhs);
         if !e.folded {
             for i in 0..N {
-                minus_dx[i] *= e.col_scale[i];
+                dx[i] *= e.col_scale[i];
             }
         }
         let mut norm = NanMax::new();
         for i in 0..N {
-            let d = minus_dx[i];
-            e.trial[i] -= d;
+            let d = dx[i];
+            e.trial[i] += d;
             e.trial_wdot[i] = (self.alpha0 * e.trial[i] + e.beta[i]) / self.dt;
             norm.push(weighted(d, e.trial[i], e.weights[i]));
         }
