@@ -151,6 +151,19 @@ static inline double reciprocal_power_of_two(double x) {
 }
 #endif
 
+/* Rows c and p of the row-major LU and of the permutation exchanged (nothing when equal). */
+static inline void swap_rows(double *lu, int *perm, int c, int p) {
+    if (p == c) return;
+    for (int k = 0; k < N; k++) {
+        double t = lu[c * N + k];
+        lu[c * N + k] = lu[p * N + k];
+        lu[p * N + k] = t;
+    }
+    int t = perm[c];
+    perm[c] = perm[p];
+    perm[p] = t;
+}
+
 /* Column-major A (as CasADi writes it) into row-major LU with partial pivoting; with SCALED
  * the runtime's scaled factorization (columns by col, rows equilibrated into row). */
 static int factor(const double *a_cm, double *lu, int *perm, const double *col, double *row) {
@@ -182,16 +195,7 @@ static int factor(const double *a_cm, double *lu, int *perm, const double *col, 
                 p = r;
             }
         if (best == 0.0 || best <= N * DBL_EPSILON * scale) return -1;
-        if (p != c) {
-            for (int k = 0; k < N; k++) {
-                double t = lu[c * N + k];
-                lu[c * N + k] = lu[p * N + k];
-                lu[p * N + k] = t;
-            }
-            int t = perm[c];
-            perm[c] = perm[p];
-            perm[p] = t;
-        }
+        swap_rows(lu, perm, c, p);
         double d = lu[c * N + c];
         for (int r = c + 1; r < N; r++) {
             double l = lu[r * N + c] / d;
@@ -212,16 +216,7 @@ static int factor(const double *a_cm, double *lu, int *perm, const double *col, 
         for (int r = c + 1; r < N; r++)
             if (fabs(lu[r * N + c]) > fabs(lu[p * N + c])) p = r;
         if (lu[p * N + c] == 0.0) return -1;
-        if (p != c) {
-            for (int k = 0; k < N; k++) {
-                double t = lu[c * N + k];
-                lu[c * N + k] = lu[p * N + k];
-                lu[p * N + k] = t;
-            }
-            int t = perm[c];
-            perm[c] = perm[p];
-            perm[p] = t;
-        }
+        swap_rows(lu, perm, c, p);
         for (int r = c + 1; r < N; r++) {
             double l = lu[r * N + c] / lu[c * N + c];
             lu[r * N + c] = l;
