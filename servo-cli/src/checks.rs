@@ -348,6 +348,20 @@ impl TrackingCheck {
         self.largest.unwrap_or((0.0, 0, 0.0))
     }
 
+    /// Where the check failed first: the first time the worst output was above its
+    /// tolerance (None if the check passed).
+    pub fn first_failure(&self) -> Option<f64> {
+        let w = self.tracker.failed()?;
+        Some(
+            self.tracker
+                .first_exceeded
+                .get(w.which)
+                .copied()
+                .flatten()
+                .unwrap_or(w.t),
+        )
+    }
+
     /// The absolute tolerance of `output`.
     pub fn tolerance_of(&self, output: usize) -> f64 {
         self.tolerance * self.scales.get(output).copied().unwrap_or(1.0)

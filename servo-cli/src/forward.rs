@@ -141,6 +141,51 @@ pub fn simulate(
     (sim, None)
 }
 
+/// Eigenvalues ρ of an implicit-Euler step below this magnitude are taken for the
+/// constraints' infinite eigenvalues (ρ = 0 exactly; rounding moves the defective ones of an
+/// index-3 form to about (ε κ)^(1/3)): a finite eigenvalue s has |ρ| = 1/|1 − h s| above it
+/// while |s| is below about 1/(h · 10⁻²).
+const INFINITE_EIGENVALUE: f64 = 1e-2;
+
+/// The fastest growth of small deviations from the forward model's motion at `(t, w, ẇ)`
+/// under the inputs `u`: the largest real part of the eigenvalues s of its linearization,
+/// `(∂F/∂w + s ∂F/∂ẇ) x = 0`. They are found as the eigenvalues ρ = 1/(1 − h s) of one
+/// implicit-Euler step of size `h`, Φ = (∂F/∂w + ∂F/∂ẇ/h)⁻¹ ∂F/∂ẇ/h, which maps the
+/// constraints' infinite eigenvalues to 0 (dropped, see [`INFINITE_EIGENVALUE`]) and every
+/// finite one back by s = (1 − 1/ρ)/h. None when the step's matrix is singular, the
+/// eigenvalues do not converge, or the model has no finite eigenvalue.
+pub fn fastest_growth(
+    model: &Model,
+    t: f64,
+    w: &[f64],
+    wdot: &[f64],
+    u: &[f64],
+    h: f64,
+) -> Option<f64> {
+    use nalgebra::DMatrix;
+    let compiled = servo_model::compile(model, FormulationKind::Forward).ok()?;
+    let mut dae = servo_model::backend::tape::build(&compiled);
+    let n = dae.dimension();
+    if w.len() != n || wdot.len() != n || u.len() != dae.known_len() || h.is_nan() || h <= 0.0 {
+        return None;
+    }
+    let (mut dw, mut dwdot) = (vec![0.0; n * n], vec![0.0; n * n]);
+    dae.jacobians(t, w, wdot, u, &mut dw, &mut dwdot);
+    let step = DMatrix::from_fn(n, n, |r, c| dw[r * n + c] + dwdot[r * n + c] / h);
+    let rhs = DMatrix::from_fn(n, n, |r, c| dwdot[r * n + c] / h);
+    if step.iter().chain(rhs.iter()).any(|x| !x.is_finite()) {
+        return None;
+    }
+    let phi = step.lu().solve(&rhs)?;
+    let schur = nalgebra::linalg::Schur::try_new(phi, f64::EPSILON, 100 * n + 1000)?;
+    schur
+        .complex_eigenvalues()
+        .iter()
+        .filter(|rho| rho.norm() > INFINITE_EIGENVALUE)
+        .map(|rho| ((1.0 - 1.0 / rho) / h).re)
+        .reduce(f64::max)
+}
+
 /// [`simulate`] under the inputs of a CSV table (a `t` column and one column per input), from
 /// its first row's state; `shown` names the table in errors.
 pub fn simulate_table(

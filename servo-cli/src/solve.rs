@@ -927,8 +927,51 @@ fn verify(
         }
         None => {
             eprintln!("verification: the forward simulation of the computed input {tracks}");
-            check.failure(&outputs, &references)
+            check.failure(&outputs, &references).map(|failure| {
+                let unstable = check
+                    .first_failure()
+                    .and_then(|t| instability(model, table, &sim, t))
+                    .unwrap_or_default();
+                failure + &unstable
+            })
         }
+    })
+}
+
+/// Growth by more than e^GROWTH over the run makes the tracking check a test of the model's
+/// instability rather than of the inverse model (e^4.6 ≈ 100).
+const GROWTH: f64 = 4.6;
+
+/// "; linearized there, the model is unstable …" when the forward model linearized at the
+/// simulated state at `t` has an eigenvalue whose growth over the run exceeds e^[`GROWTH`]:
+/// open loop, the simulation then drifts off z_d from any small deviation (rounding, the
+/// solver's error in the input), however accurate the inverse model is.
+fn instability(
+    model: &Model,
+    table: &crate::simulate::Csv,
+    sim: &crate::forward::Simulation,
+    t: f64,
+) -> Option<String> {
+    let rows = &sim.rows;
+    let i = rows.iter().position(|(tk, _, _)| *tk == t)?;
+    // ẇ by the difference to a neighbouring sample (the Jacobians of a nonlinear model
+    // depend on it, and only to first order).
+    let (a, b) = if i > 0 { (i - 1, i) } else { (0, 1) };
+    let ((ta, wa, _), (tb, wb, _)) = (rows.get(a)?, rows.get(b)?);
+    let h = tb - ta;
+    let wdot: Vec<f64> = wb.iter().zip(wa).map(|(y, x)| (y - x) / h).collect();
+    let row = table.rows.get(i)?;
+    let u: Vec<f64> = model
+        .names(model.inputs())
+        .iter()
+        .map(|name| table.column(name).map(|c| row[c]))
+        .collect::<Option<_>>()?;
+    let rate = crate::forward::fastest_growth(model, t, &rows[i].1, &wdot, &u, h)?;
+    let span = rows.last()?.0 - rows.first()?.0;
+    (rate * span > GROWTH).then(|| {
+        format!(
+            "; linearized there, the model is unstable (an eigenvalue with real part {rate:.3} 1/s): open loop, every deviation (rounding, the solver's error in the input) grows like e^({rate:.3} t), so over this run the check measures that growth more than the inverse model (a shorter run or a smaller --dt makes it smaller; --no-verify skips the check)"
+        )
     })
 }
 

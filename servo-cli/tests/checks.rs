@@ -433,6 +433,8 @@ fn a_forward_check_that_misses_z_d_exits_3() {
         "{failed}"
     );
     assert!(err.ends_with("all 5 rows were written\n"), "{err}");
+    // The oscillator's eigenvalues ±2i do not grow: no word of instability.
+    assert!(!failed.contains("unstable"), "{failed}");
     // The tolerance decides: just above the miss the solve passes, just below it fails;
     // without the forward check only the constraints (exact here) are checked.
     let (code, _, err) = run(&["--verify-tol", &format!("{:e}", e * 1.01)]);
@@ -646,4 +648,81 @@ fn every_formulation_is_held_to_the_model_constraints() {
         (reported - largest).abs() <= 1e-3 * largest + 4e-15,
         "reported {reported:e}, recomputed {largest:e}"
     );
+}
+
+/// A forward check that fails on a model unstable without feedback says so, with the growth
+/// rate of its linearization where the check first failed. Both models hold a point mass m
+/// on a rod of length l above its pivot: a short move (BDF3, so the input is accurate) to
+/// rest at the angle a₀, where the small deviation it left grows until the check fails; held
+/// there, the rate is derived by hand:
+/// - driven by a torque T at the joint, angle coordinates: m l² ä = m g l sin a + T with T
+///   fixed, so s² = g cos a₀ / l;
+/// - driven by a horizontal force F on the mass, Cartesian coordinates with the rod as a
+///   constraint (index 3, so the constraint's infinite eigenvalues must not count):
+///   m l² ä = m g l sin a + F l cos a, F = −m g tan a₀, so s² = (g cos a₀ − F sin a₀ / m) / l
+///   = g / (l cos a₀).
+#[test]
+fn an_unstable_model_fails_the_forward_check_with_its_growth_rate() {
+    let dir = scratch("unstable");
+    let (g, l, x0): (f64, f64, f64) = (9.81, 1.0, 0.3);
+    let a0 = (x0 / l).asin();
+    let models = [
+        (
+            "joint.servo",
+            "model Joint {\n  parameters { m = 1, l = 1, g = 9.81 }\n  coordinates { a }\n  \
+             inputs { T }\n  kinetic_energy = m/2*l^2*der(a)^2;\n  \
+             potential_energy = m*g*l*cos(a);\n  generalized_forces { a = T }\n  \
+             outputs { z = a }\n}\n",
+            a0,
+            (g * a0.cos() / l).sqrt(),
+        ),
+        (
+            "rod.servo",
+            "model Rod {\n  parameters { m = 1, l = 1, g = 9.81 }\n  coordinates { x, y }\n  \
+             inputs { F }\n  kinetic_energy = m/2*(der(x)^2 + der(y)^2);\n  \
+             potential_energy = m*g*y;\n  generalized_forces { x = F }\n  \
+             constraints { x^2 + y^2 - l^2 }\n  outputs { z = x }\n}\n",
+            x0,
+            (g / (l * a0.cos())).sqrt(),
+        ),
+    ];
+    for (file, text, z0, rate) in models {
+        let path = dir.join(file);
+        std::fs::write(&path, text).unwrap();
+        let out = dir.join(format!("{file}.csv"));
+        let (code, _, err) = servo_status(&[
+            "solve",
+            path.to_str().unwrap(),
+            "--traj",
+            &format!("z=smoothstep({},{z0},0,1,3)", z0 - 0.1),
+            "--method",
+            "bdf3",
+            "--t-end",
+            "10",
+            "--dt",
+            "0.01",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(code, Some(3), "{file}: {err}");
+        let failed = line(&err, "error: check failed: ");
+        // It first fails after the move, at rest (the rate is the held one's).
+        assert!(
+            number_after(failed, "first above its tolerance at t = ") > 1.5,
+            "{failed}"
+        );
+        let reported = number_after(
+            failed,
+            "the model is unstable (an eigenvalue with real part ",
+        );
+        assert!(
+            (reported - rate).abs() <= 2e-3 * rate,
+            "{file}: {reported} vs {rate} by hand: {failed}"
+        );
+        assert!(
+            failed.contains(&format!("grows like e^({reported:.3} t)")),
+            "{failed}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
 }
