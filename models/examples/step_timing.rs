@@ -715,12 +715,12 @@ impl<D: Dae + Clone, const N: usize, const K: usize, const M: usize> Case
             w0,
         )
         .map_err(|e| e.to_string())?;
-        let trajs: &[PreparedSmoothstep; M] = c.trajs[..]
-            .try_into()
-            .map_err(|_| "M is not the number of references")?;
-        let orders: &[usize; M] = c.orders[..]
-            .try_into()
-            .map_err(|_| "M is not the number of references")?;
+        let (Ok(trajs), Ok(orders)) = (
+            <&[PreparedSmoothstep; M]>::try_from(&c.trajs[..]),
+            <&[usize; M]>::try_from(&c.orders[..]),
+        ) else {
+            return Err("M is not the number of references".into());
+        };
         let start = Instant::now();
         let iterations = fixed_steps(&mut euler, trajs, orders)?;
         let elapsed = start.elapsed().as_nanos() as f64;
