@@ -261,11 +261,13 @@ impl<D: Dae, const N: usize, const K: usize> FixedEuler<D, N, K> {
         }
     }
 
-    /// Form and factor the Newton matrix `∂F/∂w + scale ∂F/∂ẇ` at the trial iterate. Kept
-    /// out of line: inlined into the step, its constant part (a model with constant
-    /// Jacobians) was computed on every step before the branch that skips it.
+    /// Form and factor the Newton matrix `∂F/∂w + α₀/Δt ∂F/∂ẇ` at the trial iterate. Kept
+    /// out of line, with α₀/Δt computed here: inlined into the step, its constant part (a
+    /// model with constant Jacobians) was computed on every step before the branch that
+    /// skips it, and so was the division when the caller passed it.
     #[inline(never)]
-    fn refactor(&mut self, t: f64, dt: f64, scale: f64) -> Result<(), Singular> {
+    fn refactor(&mut self, t: f64, dt: f64) -> Result<(), Singular> {
+        let scale = BDF[0][0] / dt;
         self.dae.jacobians(
             t,
             &self.trial,
@@ -313,7 +315,7 @@ impl<D: Dae, const N: usize, const K: usize> System for Stage<'_, D, N, K> {
         if self.reuse || (!first && self.e.constant) {
             return Ok(());
         }
-        self.e.refactor(self.t, self.dt, self.alpha0 / self.dt)
+        self.e.refactor(self.t, self.dt)
     }
 
     #[inline]
