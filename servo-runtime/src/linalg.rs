@@ -79,7 +79,8 @@ pub(crate) fn lu_factor_inline(a: &mut [f64], n: usize, piv: &mut [usize]) -> Re
 }
 
 /// The power of two s with `s x ∈ [1, 2)` (`x` finite and positive; 1 otherwise): a scale
-/// that multiplies without rounding.
+/// that multiplies without rounding. Inline: `FixedEuler`'s factorization calls it once a row.
+#[inline]
 pub fn reciprocal_power_of_two(x: f64) -> f64 {
     if !(x.is_finite() && x > 0.0) {
         return 1.0;
