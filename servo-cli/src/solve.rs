@@ -921,8 +921,19 @@ fn verify(
         }
         Some(e) => {
             eprintln!("verification: {e} (up to there the forward simulation {tracks})");
+            // A simulation that ran off to infinity may have followed an unstable model.
+            let unstable = check
+                .first_failure()
+                .and_then(|t| {
+                    let at = format!(
+                        "at t = {}, where it first missed z_d by more than its tolerance",
+                        time(t)
+                    );
+                    instability(model, table, &sim, t, &at)
+                })
+                .unwrap_or_default();
             Some(format!(
-                "the forward simulation of the computed input stopped: {e}; up to there it {tracks}"
+                "the forward simulation of the computed input stopped: {e}; up to there it {tracks}{unstable}"
             ))
         }
         None => {
@@ -930,7 +941,7 @@ fn verify(
             check.failure(&outputs, &references).map(|failure| {
                 let unstable = check
                     .first_failure()
-                    .and_then(|t| instability(model, table, &sim, t))
+                    .and_then(|t| instability(model, table, &sim, t, "there"))
                     .unwrap_or_default();
                 failure + &unstable
             })
@@ -942,7 +953,7 @@ fn verify(
 /// instability rather than of the inverse model (e^4.6 ≈ 100).
 const GROWTH: f64 = 4.6;
 
-/// "; linearized there, the model is unstable …" when the forward model linearized at the
+/// "; linearized `at`, the model is unstable …" when the forward model linearized at the
 /// simulated state at `t` has an eigenvalue whose growth over the run exceeds e^[`GROWTH`]:
 /// open loop, the simulation then drifts off z_d from any small deviation (rounding, the
 /// solver's error in the input), however accurate the inverse model is.
@@ -951,6 +962,7 @@ fn instability(
     table: &crate::simulate::Csv,
     sim: &crate::forward::Simulation,
     t: f64,
+    at: &str,
 ) -> Option<String> {
     let rows = &sim.rows;
     let i = rows.iter().position(|(tk, _, _)| *tk == t)?;
@@ -970,7 +982,7 @@ fn instability(
     let span = rows.last()?.0 - rows.first()?.0;
     (rate * span > GROWTH).then(|| {
         format!(
-            "; linearized there, the model is unstable (an eigenvalue with real part {rate:.3} 1/s): open loop, every deviation (rounding, the solver's error in the input) grows like e^({rate:.3} t), so over this run the check measures that growth more than the inverse model (a shorter run or a smaller --dt makes it smaller; --no-verify skips the check)"
+            "; linearized {at}, the model is unstable (an eigenvalue with real part {rate:.3} 1/s): open loop, every deviation (rounding, the solver's error in the input) grows like e^({rate:.3} t), so over this run the check measures that growth more than the inverse model (a shorter run or a smaller --dt makes it smaller; --no-verify skips the check)"
         )
     })
 }

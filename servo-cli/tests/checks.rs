@@ -651,7 +651,8 @@ fn every_formulation_is_held_to_the_model_constraints() {
 }
 
 /// A forward check that fails on a model unstable without feedback says so, with the growth
-/// rate of its linearization where the check first failed. Both models hold a point mass m
+/// rate of its linearization where the check first failed, also when the simulation runs off
+/// to infinity and stops. Both models hold a point mass m
 /// on a rod of length l above its pivot: a short move (BDF3, so the input is accurate) to
 /// rest at the angle a₀, where the small deviation it left grows until the check fails; held
 /// there, the rate is derived by hand:
@@ -724,5 +725,46 @@ fn an_unstable_model_fails_the_forward_check_with_its_growth_rate() {
             "{failed}"
         );
     }
+    // A mass on a spring of negative stiffness, m ẍ = k x + F: s = √(k/m) = 50 1/s at any
+    // state. The forward simulation runs off to infinity and stops; the message says why.
+    let path = dir.join("negative_spring.servo");
+    std::fs::write(
+        &path,
+        "model NegativeSpring {\n  parameters { m = 1, k = 2500 }\n  coordinates { x }\n  \
+         inputs { F }\n  kinetic_energy = m/2*der(x)^2;\n  potential_energy = -k/2*x^2;\n  \
+         generalized_forces { x = F }\n  outputs { z = x }\n}\n",
+    )
+    .unwrap();
+    let out = dir.join("negative_spring.csv");
+    let (code, _, err) = servo_status(&[
+        "solve",
+        path.to_str().unwrap(),
+        "--traj",
+        "z=smoothstep(0,1,0,1,3)",
+        "--t-end",
+        "30",
+        "--dt",
+        "0.01",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(3), "{err}");
+    let failed = line(&err, "error: check failed: ");
+    assert!(
+        failed.starts_with(
+            "error: check failed: the forward simulation of the computed input stopped: "
+        ),
+        "{failed}"
+    );
+    let first = number_after(failed, "linearized at t = ");
+    assert!(first > 0.0 && first < 14.0, "{failed}");
+    let reported = number_after(
+        failed,
+        "the model is unstable (an eigenvalue with real part ",
+    );
+    assert!(
+        (reported - 50.0).abs() <= 1e-3,
+        "{reported} vs 50: {failed}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
