@@ -665,11 +665,40 @@ fn every_formulation_is_held_to_the_model_constraints() {
 #[test]
 fn an_unstable_model_fails_the_forward_check_with_its_growth_rate() {
     let dir = scratch("unstable");
+    // The model `text` solved for `traj` with implicit Euler or `method`, Δt = 0.01 up to
+    // `t_end`; it must fail a check: that line of stderr.
+    let fails = |name: &str, text: &str, traj: &str, method: &str, t_end: &str| -> String {
+        let path = dir.join(format!("{name}.servo"));
+        std::fs::write(&path, text).unwrap();
+        let out = dir.join(format!("{name}.csv"));
+        let (code, _, err) = servo_status(&[
+            "solve",
+            path.to_str().unwrap(),
+            "--traj",
+            traj,
+            "--method",
+            method,
+            "--t-end",
+            t_end,
+            "--dt",
+            "0.01",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(code, Some(3), "{name}: {err}");
+        line(&err, "error: check failed: ").to_owned()
+    };
+    let rate_in = |failed: &str| {
+        number_after(
+            failed,
+            "the model is unstable (an eigenvalue with real part ",
+        )
+    };
     let (g, l, x0): (f64, f64, f64) = (9.81, 1.0, 0.3);
     let a0 = (x0 / l).asin();
     let models = [
         (
-            "joint.servo",
+            "joint",
             "model Joint {\n  parameters { m = 1, l = 1, g = 9.81 }\n  coordinates { a }\n  \
              inputs { T }\n  kinetic_energy = m/2*l^2*der(a)^2;\n  \
              potential_energy = m*g*l*cos(a);\n  generalized_forces { a = T }\n  \
@@ -678,7 +707,7 @@ fn an_unstable_model_fails_the_forward_check_with_its_growth_rate() {
             (g * a0.cos() / l).sqrt(),
         ),
         (
-            "rod.servo",
+            "rod",
             "model Rod {\n  parameters { m = 1, l = 1, g = 9.81 }\n  coordinates { x, y }\n  \
              inputs { F }\n  kinetic_energy = m/2*(der(x)^2 + der(y)^2);\n  \
              potential_energy = m*g*y;\n  generalized_forces { x = F }\n  \
@@ -687,38 +716,18 @@ fn an_unstable_model_fails_the_forward_check_with_its_growth_rate() {
             (g / (l * a0.cos())).sqrt(),
         ),
     ];
-    for (file, text, z0, rate) in models {
-        let path = dir.join(file);
-        std::fs::write(&path, text).unwrap();
-        let out = dir.join(format!("{file}.csv"));
-        let (code, _, err) = servo_status(&[
-            "solve",
-            path.to_str().unwrap(),
-            "--traj",
-            &format!("z=smoothstep({},{z0},0,1,3)", z0 - 0.1),
-            "--method",
-            "bdf3",
-            "--t-end",
-            "10",
-            "--dt",
-            "0.01",
-            "--out",
-            out.to_str().unwrap(),
-        ]);
-        assert_eq!(code, Some(3), "{file}: {err}");
-        let failed = line(&err, "error: check failed: ");
+    for (name, text, z0, rate) in models {
+        let traj = format!("z=smoothstep({},{z0},0,1,3)", z0 - 0.1);
+        let failed = fails(name, text, &traj, "bdf3", "10");
         // It first fails after the move, at rest (the rate is the held one's).
         assert!(
-            number_after(failed, "first above its tolerance at t = ") > 1.5,
+            number_after(&failed, "first above its tolerance at t = ") > 1.5,
             "{failed}"
         );
-        let reported = number_after(
-            failed,
-            "the model is unstable (an eigenvalue with real part ",
-        );
+        let reported = rate_in(&failed);
         assert!(
             (reported - rate).abs() <= 2e-3 * rate,
-            "{file}: {reported} vs {rate} by hand: {failed}"
+            "{name}: {reported} vs {rate} by hand: {failed}"
         );
         assert!(
             failed.contains(&format!("grows like e^({reported:.3} t)")),
@@ -727,41 +736,24 @@ fn an_unstable_model_fails_the_forward_check_with_its_growth_rate() {
     }
     // A mass on a spring of negative stiffness, m ẍ = k x + F: s = √(k/m) = 50 1/s at any
     // state. The forward simulation runs off to infinity and stops; the message says why.
-    let path = dir.join("negative_spring.servo");
-    std::fs::write(
-        &path,
+    let failed = fails(
+        "negative_spring",
         "model NegativeSpring {\n  parameters { m = 1, k = 2500 }\n  coordinates { x }\n  \
          inputs { F }\n  kinetic_energy = m/2*der(x)^2;\n  potential_energy = -k/2*x^2;\n  \
          generalized_forces { x = F }\n  outputs { z = x }\n}\n",
-    )
-    .unwrap();
-    let out = dir.join("negative_spring.csv");
-    let (code, _, err) = servo_status(&[
-        "solve",
-        path.to_str().unwrap(),
-        "--traj",
         "z=smoothstep(0,1,0,1,3)",
-        "--t-end",
+        "implicit-euler",
         "30",
-        "--dt",
-        "0.01",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(code, Some(3), "{err}");
-    let failed = line(&err, "error: check failed: ");
+    );
     assert!(
         failed.starts_with(
             "error: check failed: the forward simulation of the computed input stopped: "
         ),
         "{failed}"
     );
-    let first = number_after(failed, "linearized at t = ");
+    let first = number_after(&failed, "linearized at t = ");
     assert!(first > 0.0 && first < 14.0, "{failed}");
-    let reported = number_after(
-        failed,
-        "the model is unstable (an eigenvalue with real part ",
-    );
+    let reported = rate_in(&failed);
     assert!(
         (reported - 50.0).abs() <= 1e-3,
         "{reported} vs 50: {failed}"
