@@ -5,6 +5,7 @@
 use std::collections::HashMap;
 
 use servo_model::{FormulationKind, Model};
+use servo_runtime::linalg::reciprocal_power_of_two;
 use servo_runtime::{Buffers, Dae, Integrator, Method, NewtonOptions, Sampled};
 
 /// How the input samples are joined between the sample times.
@@ -171,10 +172,26 @@ pub fn fastest_growth(
     }
     let (mut dw, mut dwdot) = (vec![0.0; n * n], vec![0.0; n * n]);
     dae.jacobians(t, w, wdot, u, &mut dw, &mut dwdot);
-    let step = DMatrix::from_fn(n, n, |r, c| dw[r * n + c] + dwdot[r * n + c] / h);
-    let rhs = DMatrix::from_fn(n, n, |r, c| dwdot[r * n + c] / h);
+    let mut step = DMatrix::from_fn(n, n, |r, c| dw[r * n + c] + dwdot[r * n + c] / h);
+    let mut rhs = DMatrix::from_fn(n, n, |r, c| dwdot[r * n + c] / h);
     if step.iter().chain(rhs.iter()).any(|x| !x.is_finite()) {
         return None;
+    }
+    // Rows, then columns, scaled by powers of two to entries of one size: the step matrix of
+    // an index-3 form is as ill-conditioned as 1/h³ without it, and the rounding of its solve
+    // would move the infinite eigenvalues' ρ ≈ 0 towards the finite ones. (R A C)⁻¹ (R B C)
+    // is C⁻¹ Φ C, with Φ's eigenvalues.
+    for r in 0..n {
+        let largest = step.row(r).iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let scale = reciprocal_power_of_two(largest);
+        step.row_mut(r).scale_mut(scale);
+        rhs.row_mut(r).scale_mut(scale);
+    }
+    for c in 0..n {
+        let largest = step.column(c).iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let scale = reciprocal_power_of_two(largest);
+        step.column_mut(c).scale_mut(scale);
+        rhs.column_mut(c).scale_mut(scale);
     }
     let phi = step.lu().solve(&rhs)?;
     let schur = nalgebra::linalg::Schur::try_new(phi, f64::EPSILON, 100 * n + 1000)?;
@@ -265,7 +282,41 @@ fn empty() -> Simulation {
 
 #[cfg(test)]
 mod tests {
-    use super::cubic_at;
+    use super::{cubic_at, fastest_growth};
+
+    /// The crane hanging at rest (models/crane.servo, its static equilibrium as the analysis
+    /// finds it) does not grow: its finite eigenvalues are the pendulum's ±i√(g/l) and the
+    /// free trolley's and winch's zeros. Whatever the step h of the eigenvalue computation,
+    /// the rope constraint's infinite eigenvalues (index 3) must not show up as growth.
+    #[test]
+    fn the_hanging_crane_does_not_grow_at_any_step() {
+        let src = include_str!("../../models/crane.servo");
+        let model = servo_model::compile_source(src, &Default::default())
+            .unwrap()
+            .remove(0);
+        let analysis = servo_model::analyze(&model).unwrap();
+        let at: std::collections::HashMap<String, f64> =
+            servo_model::report::equilibrium(&analysis)
+                .into_iter()
+                .collect();
+        let compiled = servo_model::compile(&model, servo_model::FormulationKind::Forward).unwrap();
+        let w: Vec<f64> = compiled
+            .unknowns
+            .iter()
+            .map(|name| at.get(name).copied().unwrap_or(0.0))
+            .collect();
+        let u: Vec<f64> = model
+            .names(model.inputs())
+            .iter()
+            .map(|name| at[name])
+            .collect();
+        assert!(w.iter().any(|x| *x != 0.0), "{at:?}");
+        let wdot = vec![0.0; w.len()];
+        for h in [1e-1, 1e-2, 1e-3, 1e-4, 1e-5] {
+            let sigma = fastest_growth(&model, 0.0, &w, &wdot, &u, h).unwrap();
+            assert!(sigma.abs() < 1e-3, "h = {h}: σ = {sigma}");
+        }
+    }
 
     /// A cubic is reproduced exactly on a non-uniform grid, inside and in the end intervals;
     /// outside the samples the end values hold.
