@@ -979,7 +979,9 @@ fn instability(
         .map(|name| table.column(name).map(|c| row[c]))
         .collect::<Option<_>>()?;
     let rate = crate::forward::fastest_growth(model, t, &rows[i].1, &wdot, &u, h)?;
-    let span = rows.last()?.0 - rows.first()?.0;
+    // The whole run's length, also where the simulation stopped before its end.
+    let tcol = table.column("t")?;
+    let span = table.rows.last()?[tcol] - table.rows.first()?[tcol];
     (rate * span > GROWTH).then(|| {
         format!(
             "; linearized {at}, the model is unstable (an eigenvalue with real part {rate:.3} 1/s): open loop, every deviation (rounding, the solver's error in the input) grows like e^({rate:.3} t), so over this run the check measures that growth more than the inverse model (a shorter run or a smaller --dt makes it smaller; --no-verify skips the check)"
