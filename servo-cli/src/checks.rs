@@ -131,10 +131,15 @@ impl Tracker {
         self.worst.filter(|w| w.ratio > 1.0)
     }
 
+    /// The first time quantity `which` was above its tolerance.
+    fn first_time_above(&self, which: usize) -> Option<f64> {
+        self.first_exceeded.get(which).copied().flatten()
+    }
+
     /// "; first above its tolerance at t = …" for the worst quantity, when that is not the
     /// worst row's time.
     fn first_above(&self, worst: &Worst) -> String {
-        match self.first_exceeded.get(worst.which).copied().flatten() {
+        match self.first_time_above(worst.which) {
             Some(t) if t != worst.t => format!("; first above its tolerance at t = {}", time(t)),
             _ => String::new(),
         }
@@ -352,14 +357,7 @@ impl TrackingCheck {
     /// tolerance (None if the check passed).
     pub fn first_failure(&self) -> Option<f64> {
         let w = self.tracker.failed()?;
-        Some(
-            self.tracker
-                .first_exceeded
-                .get(w.which)
-                .copied()
-                .flatten()
-                .unwrap_or(w.t),
-        )
+        Some(self.tracker.first_time_above(w.which).unwrap_or(w.t))
     }
 
     /// The absolute tolerance of `output`.

@@ -5,7 +5,7 @@
 use std::collections::HashMap;
 
 use servo_model::{FormulationKind, Model};
-use servo_runtime::linalg::reciprocal_power_of_two;
+use servo_runtime::linalg::{equilibrate_rows, reciprocal_power_of_two};
 use servo_runtime::{Buffers, Dae, Integrator, Method, NewtonOptions, Sampled};
 
 /// How the input samples are joined between the sample times.
@@ -172,20 +172,20 @@ pub fn fastest_growth(
     }
     let (mut dw, mut dwdot) = (vec![0.0; n * n], vec![0.0; n * n]);
     dae.jacobians(t, w, wdot, u, &mut dw, &mut dwdot);
-    let mut step = DMatrix::from_fn(n, n, |r, c| dw[r * n + c] + dwdot[r * n + c] / h);
-    let mut rhs = DMatrix::from_fn(n, n, |r, c| dwdot[r * n + c] / h);
-    if step.iter().chain(rhs.iter()).any(|x| !x.is_finite()) {
+    let mut step: Vec<f64> = dw.iter().zip(&dwdot).map(|(a, b)| a + b / h).collect();
+    if step.iter().chain(&dwdot).any(|x| !x.is_finite()) {
         return None;
     }
     // Rows, then columns, scaled by powers of two to entries of one size: the step matrix of
     // an index-3 form is as ill-conditioned as 1/h³ without it, and the rounding of its solve
     // would move the infinite eigenvalues' ρ ≈ 0 towards the finite ones. (R A C)⁻¹ (R B C)
     // is C⁻¹ Φ C, with Φ's eigenvalues.
-    for r in 0..n {
-        let largest = step.row(r).iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        let scale = reciprocal_power_of_two(largest);
-        step.row_mut(r).scale_mut(scale);
-        rhs.row_mut(r).scale_mut(scale);
+    let mut row_scale = vec![1.0; n];
+    equilibrate_rows(&mut step, n, &mut row_scale);
+    let mut step = DMatrix::from_row_slice(n, n, &step);
+    let mut rhs = DMatrix::from_fn(n, n, |r, c| dwdot[r * n + c] / h * row_scale[r]);
+    if rhs.iter().any(|x| !x.is_finite()) {
+        return None;
     }
     for c in 0..n {
         let largest = step.column(c).iter().fold(0.0f64, |m, x| m.max(x.abs()));
