@@ -16,7 +16,9 @@
  * two s_j with s_j h^(k_j - 1) in [1, 2), every row by the power of two that brings its largest
  * entry into [1, 2), a pivot no larger than N eps times the largest entry counted as singular,
  * a row whose multiplier is zero left alone; the right-hand side scaled by the rows' factors,
- * the update by the columns'. Without it the peer factors the Newton matrix as it is (the
+ * the update by the columns'. Either way the factors hold the reciprocal pivots on their
+ * diagonal, as the runtime's do: the elimination and the solve multiply by them. Without
+ * SCALED the peer factors the Newton matrix as it is (the
  * crane's figures in BENCHMARKS.md before 49ec644): the pivots may then differ, the iterations
  * and the states (to rounding) do not.
  *
@@ -196,9 +198,11 @@ static int factor(const double *a_cm, double *lu, int *perm, const double *col, 
             }
         if (best == 0.0 || best <= N * DBL_EPSILON * scale) return -1;
         swap_rows(lu, perm, c, p);
-        double d = lu[c * N + c];
+        double inv = 1.0 / lu[c * N + c];
+        if (!isfinite(inv)) return -1;
+        lu[c * N + c] = inv;
         for (int r = c + 1; r < N; r++) {
-            double l = lu[r * N + c] / d;
+            double l = lu[r * N + c] * inv;
             lu[r * N + c] = l;
             if (l != 0.0)
                 for (int k = c + 1; k < N; k++) lu[r * N + k] -= l * lu[c * N + k];
@@ -217,8 +221,10 @@ static int factor(const double *a_cm, double *lu, int *perm, const double *col, 
             if (fabs(lu[r * N + c]) > fabs(lu[p * N + c])) p = r;
         if (lu[p * N + c] == 0.0) return -1;
         swap_rows(lu, perm, c, p);
+        double inv = 1.0 / lu[c * N + c];
+        lu[c * N + c] = inv;
         for (int r = c + 1; r < N; r++) {
-            double l = lu[r * N + c] / lu[c * N + c];
+            double l = lu[r * N + c] * inv;
             lu[r * N + c] = l;
             for (int k = c + 1; k < N; k++) lu[r * N + k] -= l * lu[c * N + k];
         }
@@ -236,7 +242,7 @@ static void solve(const double *lu, const int *perm, const double *b, double *x)
     for (int r = N - 1; r >= 0; r--) {
         double v = x[r];
         for (int c = r + 1; c < N; c++) v -= lu[r * N + c] * x[c];
-        x[r] = v / lu[r * N + r];
+        x[r] = v * lu[r * N + r];
     }
 }
 

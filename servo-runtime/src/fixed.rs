@@ -49,11 +49,10 @@ pub struct FixedEuler<D: Dae, const N: usize, const K: usize> {
     /// ẇ of the last accepted step.
     wdot: [f64; N],
     known: [f64; K],
-    /// The step's iterate, its ẇ, `β = α₁ w_n` and its residual: the step's own until it
-    /// is accepted.
+    /// The step's iterate, its ẇ = (iterate − w_n)/Δt and its residual: the step's own
+    /// until it is accepted.
     trial: [f64; N],
     trial_wdot: [f64; N],
-    beta: [f64; N],
     f: [f64; N],
     /// The Jacobians of the last factorization.
     dw: [[f64; N]; N],
@@ -67,9 +66,11 @@ pub struct FixedEuler<D: Dae, const N: usize, const K: usize> {
     order: [usize; N],
     /// The step size the stored factors belong to (constant Jacobians only; NaN: none).
     factored_dt: f64,
-    /// The Newton norm's weights and the column scales, and the step size they are for.
+    /// The Newton norm's weights, the column scales and 1/Δt, and the step size Δt they
+    /// are for.
     weights: [f64; N],
     col_scale: [f64; N],
+    inv_dt: f64,
     weights_dt: f64,
     row_scale: [f64; N],
     /// The row and column scales are folded into `lu` (see [`fold_scales`]).
@@ -128,7 +129,6 @@ impl<D: Dae, const N: usize, const K: usize> FixedEuler<D, N, K> {
             known: [0.0; K],
             trial: [0.0; N],
             trial_wdot: [0.0; N],
-            beta: [0.0; N],
             f: [0.0; N],
             dw: [[0.0; N]; N],
             dwdot: [[0.0; N]; N],
@@ -139,6 +139,7 @@ impl<D: Dae, const N: usize, const K: usize> FixedEuler<D, N, K> {
             factored_dt: f64::NAN,
             weights: [1.0; N],
             col_scale: [1.0; N],
+            inv_dt: f64::NAN,
             weights_dt: f64::NAN,
             row_scale: [1.0; N],
             folded: false,
@@ -194,20 +195,20 @@ impl<D: Dae, const N: usize, const K: usize> FixedEuler<D, N, K> {
                 &mut self.weights,
                 &mut self.col_scale,
             );
+            self.inv_dt = 1.0 / dt;
             self.weights_dt = dt;
         }
         let t = self.t + dt;
         known(t, &mut self.known);
-        let alpha0 = BDF[0][0];
         if self.constant {
-            self.first_iterate(false);
-            // From w_n, ẇ = (α₀ w_n + α₁ w_n)/Δt = (w_n − w_n)/Δt is +0 for a finite w_n,
-            // which every state of a model with constant Jacobians is (see `new`).
+            self.trial = self.w;
+            // From w_n, ẇ = (w_n − w_n)/Δt is +0 for a finite w_n, which every state of a
+            // model with constant Jacobians is (see `new`).
             self.trial_wdot = [0.0; N];
         } else {
             self.first_iterate(!self.linear && self.steps > 0);
             for i in 0..N {
-                self.trial_wdot[i] = (alpha0 * self.trial[i] + self.beta[i]) / dt;
+                self.trial_wdot[i] = (self.trial[i] - self.w[i]) * self.inv_dt;
             }
         }
         self.dae
@@ -224,7 +225,6 @@ impl<D: Dae, const N: usize, const K: usize> FixedEuler<D, N, K> {
             e: self,
             t,
             dt,
-            alpha0,
             reuse,
         };
         let stats = newton::solve(&mut system, limits, step, t)?;
@@ -239,25 +239,21 @@ impl<D: Dae, const N: usize, const K: usize> FixedEuler<D, N, K> {
         Ok(stats)
     }
 
-    /// `β = α₁ w_n` and the first iterate: w_n, or with `extrapolate` (nonlinear models after
-    /// the first step) the line through w_{n−1} and w_n (an affine system's update does not
-    /// depend on it). Inlined, so the branch on `extrapolate` goes where it is a constant.
+    /// The first iterate: w_n, or with `extrapolate` (nonlinear models after the first step)
+    /// the line through w_{n−1} and w_n (an affine system's update does not depend on it),
+    /// in the general integrator's operations (implicit Euler's `α₀ w + β` there is
+    /// `w − w_n` here, to the bit). Inlined, so the branch on `extrapolate` goes where it is
+    /// a constant.
     #[inline(always)]
     fn first_iterate(&mut self, extrapolate: bool) {
-        let alpha1 = BDF[0][1];
-        for i in 0..N {
-            let mut b = 0.0;
-            b += alpha1 * self.w[i];
-            self.beta[i] = b;
-            let mut guess = 0.0;
-            if extrapolate {
-                let [c0, c1, ..] = EXTRAPOLATION[1];
-                guess += c0 * self.w[i];
-                guess += c1 * self.previous[i];
-            } else {
-                guess += EXTRAPOLATION[0][0] * self.w[i];
+        debug_assert!(BDF[0][0] == 1.0 && BDF[0][1] == -1.0 && EXTRAPOLATION[0][0] == 1.0);
+        if extrapolate {
+            let [c0, c1, ..] = EXTRAPOLATION[1];
+            for i in 0..N {
+                self.trial[i] = c0 * self.w[i] + c1 * self.previous[i];
             }
-            self.trial[i] = guess;
+        } else {
+            self.trial = self.w;
         }
     }
 
@@ -304,7 +300,6 @@ struct Stage<'e, D: Dae, const N: usize, const K: usize> {
     e: &'e mut FixedEuler<D, N, K>,
     t: f64,
     dt: f64,
-    alpha0: f64,
     /// The stored factors are this step's.
     reuse: bool,
 }
@@ -321,6 +316,8 @@ impl<D: Dae, const N: usize, const K: usize> System for Stage<'_, D, N, K> {
     #[inline]
     fn update(&mut self) -> f64 {
         let e = &mut *self.e;
+        // −F as the general integrator negates it (solving with F and subtracting can
+        // differ in the sign of an exact zero: x − x is +0 whatever the sign of x).
         let mut rhs = e.f.map(|f| -f);
         if !e.folded {
             for i in 0..N {
@@ -337,7 +334,7 @@ impl<D: Dae, const N: usize, const K: usize> System for Stage<'_, D, N, K> {
         for i in 0..N {
             let d = dx[i];
             e.trial[i] += d;
-            e.trial_wdot[i] = (self.alpha0 * e.trial[i] + e.beta[i]) / self.dt;
+            e.trial_wdot[i] = (e.trial[i] - e.w[i]) * e.inv_dt;
             norm.push(weighted(d, e.trial[i], e.weights[i]));
         }
         e.dae
@@ -380,8 +377,9 @@ fn row_order<const N: usize>(pivots: &[usize; N], order: &mut [usize; N]) {
 
 /// The factors `L U` of the scaled matrix `R A C` (row r of the factors from row `order[r]`
 /// of A, R and C diagonal powers of two) turned into factors of A itself: with `D_r` the row
-/// scale of factor row r, `L_rc D_c / D_r` below the diagonal and `U_rc / (D_r C_c)` on and
-/// above it. A solve with them gives `C (RAC)⁻¹ R b` of the scaled factors in the same
+/// scale of factor row r, `L_rc D_c / D_r` below the diagonal, `U_rc / (D_r C_c)` above it
+/// and the reciprocal pivots `D_r C_r / U_rr` on it. A solve with them gives
+/// `C (RAC)⁻¹ R b` of the scaled factors in the same
 /// operations, each scaled by a power of two, so to the last bit (unless an intermediate
 /// value of the solve is subnormal). Leaves `lu` unchanged and returns false where an entry
 /// would leave the normal range (the scaling would then not be exact).
@@ -398,6 +396,8 @@ fn fold_scales<const N: usize>(
         for c in 0..N {
             let factor = if c < r {
                 d[c] / d[r]
+            } else if c == r {
+                d[r] * col_scale[c]
             } else {
                 1.0 / (d[r] * col_scale[c])
             };
@@ -434,7 +434,7 @@ fn lu_solve_array<const N: usize>(
         for c in r + 1..N {
             s -= lu[r][c] * x[c];
         }
-        x[r] = s / lu[r][r];
+        x[r] = s * lu[r][r];
     }
     x
 }

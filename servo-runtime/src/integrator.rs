@@ -797,18 +797,22 @@ impl<'a, D: Dae> Integrator<'a, D> {
         let extrapolation = &EXTRAPOLATION[degree];
         // Where w_{n−j} starts in the history ring.
         let back: [usize; HISTORY] = core::array::from_fn(|j| (self.head + j) % HISTORY * n);
+        // Both sums start from their first term (not from 0.0, which would turn a −0 into
+        // +0): implicit Euler's β is then −w_n and its first iterate w_n, to the bit, which
+        // `FixedEuler` uses without the sums.
+        let inv_dt = 1.0 / dt;
         for i in 0..n {
-            let mut b = 0.0;
-            for j in 1..=order {
+            let mut b = alpha[1] * wk.history[back[0] + i];
+            for j in 2..=order {
                 b += alpha[j] * wk.history[back[j - 1] + i];
             }
             beta[i] = b;
-            let mut guess = 0.0;
-            for (j, c) in extrapolation.iter().enumerate().take(degree + 1) {
-                guess += c * wk.history[back[j] + i];
+            let mut guess = extrapolation[0] * wk.history[back[0] + i];
+            for j in 1..=degree {
+                guess += extrapolation[j] * wk.history[back[j] + i];
             }
             trial[i] = guess;
-            wdot[i] = (alpha[0] * trial[i] + b) / dt;
+            wdot[i] = (alpha[0] * trial[i] + b) * inv_dt;
         }
         let pk = split_picks(self.pivots, n);
         let picked = Picked::new(self.slot_count, pk.slots, pk.pick, pk.slot_of);
@@ -825,6 +829,7 @@ impl<'a, D: Dae> Integrator<'a, D> {
             t,
             dt,
             alpha0: alpha[0],
+            inv_dt,
             scale: alpha[0] / dt,
             constant,
             reuse: constant && stored.is_some(),
@@ -948,6 +953,9 @@ struct OneStage<'s, D: Dae> {
     t: f64,
     dt: f64,
     alpha0: f64,
+    /// 1/Δt: ẇ = (α₀ w + β) · (1/Δt), a multiply per unknown and update instead of a
+    /// division.
+    inv_dt: f64,
     /// α₀/Δt.
     scale: f64,
     /// The Jacobians do not depend on the iterate.
@@ -1083,7 +1091,7 @@ impl<D: Dae> System for OneStage<'_, D> {
         let mut norm = NanMax::new();
         for i in 0..n {
             self.trial[i] += self.dx[i];
-            self.wdot[i] = (self.alpha0 * self.trial[i] + self.beta[i]) / self.dt;
+            self.wdot[i] = (self.alpha0 * self.trial[i] + self.beta[i]) * self.inv_dt;
             norm.push(weighted(self.dx[i], self.trial[i], self.weights[i]));
         }
         self.picked.apply(self.trial, self.wdot);

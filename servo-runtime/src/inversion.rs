@@ -338,9 +338,10 @@ fn matrix_sign(q: &[f64], d: usize) -> Option<Vec<f64>> {
     for _ in 0..100 {
         lu.copy_from_slice(&z);
         lu_factor(&mut lu, d, &mut piv).ok()?;
+        // The factors hold the pivots' reciprocals.
         let mut log_det = 0.0;
         for i in 0..d {
-            log_det += libm::log(lu[i * d + i].abs());
+            log_det -= libm::log(lu[i * d + i].abs());
         }
         let c = libm::exp(-log_det / d as f64);
         for j in 0..d {

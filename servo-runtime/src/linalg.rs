@@ -21,9 +21,14 @@ pub enum Singular {
     NonFinite,
 }
 
-/// Factor the row-major n×n `a` in place (L below the diagonal with unit diagonal, U on and
-/// above), recording row swaps in `piv`. A pivot no larger than `n ε` times the matrix's
-/// largest entry (or exactly zero) counts as singular: below that, elimination is noise.
+/// Factor the row-major n×n `a` in place (L below the diagonal with unit diagonal, U above
+/// it, and on it the reciprocals of U's diagonal, the pivots), recording row swaps in `piv`.
+/// A pivot no larger than `n ε` times the matrix's largest entry (or exactly zero) counts as
+/// singular: below that, elimination is noise; so does one whose reciprocal overflows.
+///
+/// Reciprocal pivots (as LAPACK's `dgetf2` scales by one): the elimination and the solve
+/// multiply, so a solve has no division on its dependency chain (each unknown of the back
+/// substitution waited for a division of the one before), at one more rounding per entry.
 pub fn lu_factor(a: &mut [f64], n: usize, piv: &mut [usize]) -> Result<(), Singular> {
     lu_factor_inline(a, n, piv)
 }
@@ -63,10 +68,17 @@ pub(crate) fn lu_factor_inline(a: &mut [f64], n: usize, piv: &mut [usize]) -> Re
         // The rows below the pivot row, as slices (no index arithmetic or bounds checks in
         // the inner loop; the same operations in the same order).
         let (upper, lower) = a[..n * n].split_at_mut((k + 1) * n);
-        let pivot_row = &upper[k * n..];
-        let d = pivot_row[k];
+        let pivot_row = &mut upper[k * n..];
+        let inverse = 1.0 / pivot_row[k];
+        if !inverse.is_finite() {
+            return Err(Singular::Pivot {
+                column: k,
+                magnitude: best,
+            });
+        }
+        pivot_row[k] = inverse;
         for row in lower.chunks_exact_mut(n) {
-            let l = row[k] / d;
+            let l = row[k] * inverse;
             row[k] = l;
             if l != 0.0 {
                 for (x, u) in row[k + 1..].iter_mut().zip(&pivot_row[k + 1..]) {
@@ -119,7 +131,8 @@ pub(crate) fn equilibrate_rows_inline(a: &mut [f64], n: usize, row_scale: &mut [
     }
 }
 
-/// Solve `A x = b` in place with the factors of [`lu_factor`].
+/// Solve `A x = b` in place with the factors of [`lu_factor`] (multiplying by the stored
+/// reciprocal pivots).
 #[inline]
 pub fn lu_solve(lu: &[f64], n: usize, piv: &[usize], b: &mut [f64]) {
     for k in 0..n {
@@ -140,7 +153,7 @@ pub fn lu_solve(lu: &[f64], n: usize, piv: &[usize], b: &mut [f64]) {
         for c in r + 1..n {
             s -= lu[r * n + c] * b[c];
         }
-        b[r] = s / lu[r * n + r];
+        b[r] = s * lu[r * n + r];
     }
 }
 
@@ -282,8 +295,9 @@ impl OwnedPlan {
 }
 
 /// Factor `vals` (the entries of C in the plan's layout) in place without pivoting: L below
-/// the diagonal (unit diagonal implied), U on and above. A pivot no larger than `1e-10` times
-/// its row's largest original entry counts as singular, so the caller can fall back to dense
+/// the diagonal (unit diagonal implied), U above it and the reciprocal pivots on it (see
+/// [`lu_factor`]). A pivot no larger than `1e-10` times its row's largest original entry (or
+/// one whose reciprocal overflows) counts as singular, so the caller can fall back to dense
 /// LU with partial pivoting (the safeguard of a static pivot order).
 pub fn sparse_lu_factor(plan: &SparsePlan<'_>, vals: &mut [f64]) -> Result<(), Singular> {
     let n = plan.diag.len();
@@ -297,8 +311,7 @@ pub fn sparse_lu_factor(plan: &SparsePlan<'_>, vals: &mut [f64]) -> Result<(), S
         // Eliminate the L part of row a with the earlier rows' U parts.
         for e in lo..d {
             let k = plan.cols[e] as usize;
-            let pivot = vals[plan.diag[k] as usize];
-            let l = vals[e] / pivot;
+            let l = vals[e] * vals[plan.diag[k] as usize];
             vals[e] = l;
             if l == 0.0 {
                 continue;
@@ -315,12 +328,14 @@ pub fn sparse_lu_factor(plan: &SparsePlan<'_>, vals: &mut [f64]) -> Result<(), S
             }
         }
         let pivot = vals[d];
-        if pivot.abs() <= 1e-10 * row_max || pivot == 0.0 {
+        let inverse = 1.0 / pivot;
+        if pivot.abs() <= 1e-10 * row_max || pivot == 0.0 || !inverse.is_finite() {
             return Err(Singular::Pivot {
                 column: plan.col_perm[a] as usize,
                 magnitude: pivot.abs(),
             });
         }
+        vals[d] = inverse;
     }
     Ok(())
 }
@@ -346,7 +361,7 @@ pub fn sparse_lu_solve(plan: &SparsePlan<'_>, vals: &[f64], b: &mut [f64], work:
         for e in d + 1..hi {
             s -= vals[e] * work[plan.cols[e] as usize];
         }
-        work[a] = s / vals[d];
+        work[a] = s * vals[d];
     }
     for a in 0..n {
         b[plan.col_perm[a] as usize] = work[a];
