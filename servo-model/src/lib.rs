@@ -31,6 +31,7 @@ pub mod pipeline;
 pub mod reference;
 pub mod report;
 
+pub use analysis::equilibrium::rest_state;
 pub use analysis::{Analysis, AnalysisError, Warning, analyze, relative_degree};
 pub use backend::compiled::{CompileError, Compiled, Source};
 pub use diagnostic::{Diagnostic, Diagnostics};

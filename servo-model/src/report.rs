@@ -203,7 +203,7 @@ impl std::fmt::Display for Warning {
             }
             Warning::ZeroCount { zeros, internal } => write!(
                 f,
-                "the linearization at the equilibrium has {zeros} finite zeros, but the internal dynamics has dimension {internal} (the relative degree changes at the equilibrium)"
+                "the linearization at the equilibrium has {zeros} finite zeros, but the internal dynamics has dimension {internal} (the relative degree changes at the equilibrium), so whether the zero dynamics is stable is left undecided"
             ),
         }
     }

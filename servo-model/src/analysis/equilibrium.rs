@@ -40,64 +40,115 @@ pub(crate) fn equilibrium(
     // Built when the first regular equilibrium is met, then shared by every candidate.
     let mut stiffness: Option<Stiffness> = None;
     for target in [0.0, -1.0, 1.0] {
-        let mut best: Option<(usize, Equilibrium)> = None;
-        let system = RestSystem::new(model, cas, target);
-        let size = system.symbols.len();
-        let mut starts: VecDeque<Vec<f64>> = STARTS.iter().map(|v| vec![*v; size]).collect();
-        let mut reflected = false;
-        while let Some(x0) = starts.pop_front() {
-            match system.solve(cas, x0) {
-                Ok(eq) => {
-                    // A singular configuration (a rope of length 0) is no operating point.
-                    let env: HashMap<Symbol, f64> = eq
-                        .symbols
-                        .iter()
-                        .copied()
-                        .zip(eq.values.iter().copied())
-                        .collect();
-                    let regular = p.is_none_or(|p| {
-                        p.entries()
-                            .iter()
-                            .all(|e| cas.eval(*e, &env).is_ok_and(f64::is_finite))
-                    });
-                    if !regular {
-                        first_error.get_or_insert_with(|| {
-                            "the equilibrium found is a singular configuration".to_owned()
-                        });
-                        continue;
-                    }
-                    let unstable = stiffness
-                        .get_or_insert_with(|| Stiffness::new(model, cas))
-                        .unstable_directions(cas, &env);
-                    // An unstable rest point: look for the other branches of the geometry
-                    // from its reflections, one coordinate at a time (a pendulum's load
-                    // above its pivot, reflected below it).
-                    if unstable > 0 && !reflected {
-                        reflected = true;
-                        starts.clear();
-                        for i in 0..model.coordinates().len().min(MAX_REFLECTIONS) {
-                            let mut x = eq.values.clone();
-                            x[i] = -x[i];
-                            starts.push_back(x);
-                        }
-                    }
-                    if best.as_ref().is_none_or(|(u, _)| unstable < *u) {
-                        best = Some((unstable, eq));
-                    }
-                    if unstable == 0 {
-                        break;
-                    }
-                }
-                Err(e) => {
-                    first_error.get_or_insert(e);
-                }
-            }
-        }
-        if let Some((_, eq)) = best {
+        let targets = vec![target; model.outputs().len()];
+        if let Some(eq) = rest_search(model, cas, p, &targets, &mut stiffness, &mut first_error) {
             return Ok((eq, target));
         }
     }
     Err(first_error.unwrap_or_default())
+}
+
+/// The rest state with the outputs at `outputs` (one value each) that [`equilibrium`]
+/// would take, by name (coordinates, first-order states, multipliers, inputs): where a
+/// solve starts, on the branch the analysis linearizes about (a pendulum hanging, not
+/// upright), whatever a generic Newton guess would meet first.
+pub fn rest_state(model: &Model, outputs: &[f64]) -> Result<Vec<(String, f64)>, String> {
+    if outputs.len() != model.outputs().len() {
+        return Err("one value per output is needed".to_owned());
+    }
+    let model = model.at_parameter_values();
+    let mut cas = model.scratch();
+    let mut first_error = None;
+    let mut stiffness = None;
+    let found = rest_search(
+        &model,
+        &mut cas,
+        None,
+        outputs,
+        &mut stiffness,
+        &mut first_error,
+    );
+    // Past the CAS budget whatever was derived is unusable.
+    cas.check_budget().map_err(|e| e.to_string())?;
+    match found {
+        Some(eq) => Ok(eq
+            .symbols
+            .iter()
+            .map(|s| model.name_of(*s).to_owned())
+            .zip(eq.values)
+            .collect()),
+        None => Err(first_error.unwrap_or_default()),
+    }
+}
+
+/// The search of [`equilibrium`] for one set of output values: Newton from each of
+/// [`STARTS`], then from the reflections and half turns of an unstable rest point; the
+/// rest point with the fewest unstable directions, within the fewest turns. Errors met on
+/// the way go to `first_error`.
+fn rest_search(
+    model: &Model,
+    cas: &mut Cas,
+    p: Option<&Matrix>,
+    targets: &[f64],
+    stiffness: &mut Option<Stiffness>,
+    first_error: &mut Option<String>,
+) -> Option<Equilibrium> {
+    let mut best: Option<(usize, Equilibrium)> = None;
+    let system = RestSystem::new(model, cas, targets);
+    let size = system.symbols.len();
+    let mut starts: VecDeque<Vec<f64>> = STARTS.iter().map(|v| vec![*v; size]).collect();
+    let mut reflected = false;
+    while let Some(x0) = starts.pop_front() {
+        match system.solve(cas, x0) {
+            Ok(eq) => {
+                // A singular configuration (a rope of length 0) is no operating point.
+                let env = rest_environment(model, &eq);
+                let regular = p.is_none_or(|p| {
+                    p.entries()
+                        .iter()
+                        .all(|e| cas.eval(*e, &env).is_ok_and(f64::is_finite))
+                });
+                if !regular {
+                    first_error.get_or_insert_with(|| {
+                        "the equilibrium found is a singular configuration".to_owned()
+                    });
+                    continue;
+                }
+                let unstable = stiffness
+                    .get_or_insert_with(|| Stiffness::new(model, cas))
+                    .unstable_directions(cas, &env);
+                // An unstable rest point: look for the other branches of the geometry
+                // from its reflections, one coordinate at a time (a pendulum's load
+                // above its pivot, reflected below it), and from half turns of each
+                // coordinate towards zero (an angle: the load at φ = −3π, above its
+                // pivot, turned to −2π below it).
+                if unstable > 0 && !reflected {
+                    reflected = true;
+                    starts.clear();
+                    for i in 0..model.coordinates().len().min(MAX_REFLECTIONS) {
+                        let mut x = eq.values.clone();
+                        x[i] = -x[i];
+                        starts.push_back(x);
+                    }
+                    for i in 0..model.coordinates().len().min(MAX_REFLECTIONS) {
+                        let mut x = eq.values.clone();
+                        x[i] -= std::f64::consts::PI.copysign(x[i]);
+                        starts.push_back(x);
+                    }
+                }
+                if best.as_ref().is_none_or(|(u, _)| unstable < *u) {
+                    best = Some((unstable, eq));
+                }
+                if unstable == 0 {
+                    break;
+                }
+            }
+            Err(e) => {
+                first_error.get_or_insert(e);
+            }
+        }
+    }
+    best.map(|(_, eq)| system.fewest_turns(cas, eq))
 }
 
 /// The stiffness of the forces at rest and the gradients of what an equilibrium holds (the
@@ -177,17 +228,19 @@ impl Stiffness {
     }
 }
 
-/// The static equilibrium's equations with the outputs at a target, `q(y, 0, w) + C_gᵀλ +
+/// The static equilibrium's equations with the outputs at their targets, `q(y, 0, w) + C_gᵀλ +
 /// B u = 0`, `c_g = 0`, `f(y, 0, w, u) = 0`, `z = target`, and their Jacobian in the
 /// unknowns: built once per target, solved from every start.
 struct RestSystem {
     symbols: Vec<Symbol>,
+    /// The first `coordinates` symbols are the model's coordinates.
+    coordinates: usize,
     eqs: Vec<ExprId>,
     jac: Matrix,
 }
 
 impl RestSystem {
-    fn new(model: &Model, cas: &mut Cas, target: f64) -> RestSystem {
+    fn new(model: &Model, cas: &mut Cas, targets: &[f64]) -> RestSystem {
         let still = at_rest(model, cas);
         let mut eqs = forces_at_rest(model, cas);
         eqs.extend(model.constraints());
@@ -195,13 +248,52 @@ impl RestSystem {
             eqs.push(cas.substitute(*f, &still));
         }
         let zero = cas.zero();
-        let target_e = servo_cas::number::from_f64(target).map_or(zero, |r| cas.number(r));
-        for o in model.outputs() {
+        for (o, target) in model.outputs().iter().zip(targets) {
+            let target_e = servo_cas::number::from_f64(*target).map_or(zero, |r| cas.number(r));
             eqs.push(cas.sub(o.expr, target_e));
         }
         let symbols = unknowns(model);
         let jac = jacobian(cas, &eqs, &symbols);
-        RestSystem { symbols, eqs, jac }
+        RestSystem {
+            coordinates: model.coordinates().len(),
+            symbols,
+            eqs,
+            jac,
+        }
+    }
+
+    /// `eq` with each coordinate beyond ±π moved by whole turns towards zero where the
+    /// equations hold there as well (an angle of −2π is the rest at 0): the same
+    /// configuration, as a user would write it. A coordinate the equations are not periodic
+    /// in stays.
+    fn fewest_turns(&self, cas: &Cas, mut eq: Equilibrium) -> Equilibrium {
+        use std::f64::consts::TAU;
+        for i in 0..self.coordinates {
+            let turns = (eq.values[i] / TAU).round();
+            if turns == 0.0 {
+                continue;
+            }
+            let mut x = eq.values.clone();
+            x[i] -= turns * TAU;
+            if self.residual_norm(cas, &x).is_some_and(|r| r < 1e-12) {
+                eq.values = x;
+            }
+        }
+        eq
+    }
+
+    /// `max |equations|` at `x`; `None` where they cannot be evaluated.
+    fn residual_norm(&self, cas: &Cas, x: &[f64]) -> Option<f64> {
+        let env: HashMap<Symbol, f64> = self
+            .symbols
+            .iter()
+            .copied()
+            .zip(x.iter().copied())
+            .collect();
+        self.eqs.iter().try_fold(0.0f64, |m, e| {
+            let v = cas.eval(*e, &env).ok().filter(|v| v.is_finite())?;
+            Some(m.max(v.abs()))
+        })
     }
 
     /// Newton's method from `x`.
@@ -252,6 +344,19 @@ impl RestSystem {
         }
         Err("Newton did not converge in 50 iterations".to_owned())
     }
+}
+
+/// The values of an equilibrium's unknowns and t = 0, where the model is evaluated at rest
+/// (P, the stiffness: a rheonomic model's mass matrix reads t).
+pub(crate) fn rest_environment(model: &Model, eq: &Equilibrium) -> HashMap<Symbol, f64> {
+    let mut env: HashMap<Symbol, f64> = eq
+        .symbols
+        .iter()
+        .copied()
+        .zip(eq.values.iter().copied())
+        .collect();
+    env.insert(model.time(), 0.0);
+    env
 }
 
 /// Every velocity and t at zero.

@@ -223,12 +223,7 @@ fn analyze_at(
             equilibrium::Equilibrium { symbols, values }
         }
     };
-    let env: HashMap<Symbol, f64> = eq
-        .symbols
-        .iter()
-        .copied()
-        .zip(eq.values.iter().copied())
-        .collect();
+    let env = equilibrium::rest_environment(m, &eq);
     let p_numeric: Vec<Vec<f64>> = (0..p.rows())
         .map(|i| {
             (0..p.cols())
@@ -277,7 +272,12 @@ fn analyze_at(
             internal: internal_dynamics_dim,
         });
     }
-    let minimum_phase = if internal_dynamics_dim == 0 || !uncertain.is_empty() {
+    // Fewer finite zeros than internal states: the relative degree changes at the
+    // equilibrium, and the zeros there do not tell the zero dynamics' stability.
+    let minimum_phase = if internal_dynamics_dim == 0
+        || !uncertain.is_empty()
+        || zeros.len() != internal_dynamics_dim
+    {
         None
     } else {
         Some(zeros.iter().all(|z| zeros::is_stable(*z)))

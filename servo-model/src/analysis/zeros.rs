@@ -185,7 +185,11 @@ pub(super) fn zero_dynamics_relative_degree_two(
     let p = &c * &minv * &b;
     let svd = p.clone().svd(false, false);
     let (smax, smin) = (svd.singular_values.max(), svd.singular_values.min());
-    if smin.is_nan() || smin <= 1e-10 * smax {
+    // Singular relative to its factors too: a P that cancels to rounding noise (a tip at
+    // the centre of percussion, P = 0 at the point) has no inverse but noise, whose
+    // "zero" would be an infinite one of the size 1/ε.
+    let factors = c.norm() * minv.norm() * b.norm();
+    if smin.is_nan() || smin <= 1e-10 * smax || smin <= 1e-10 * factors {
         return None;
     }
     let pinv = p.try_inverse()?;
