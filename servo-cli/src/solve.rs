@@ -320,6 +320,19 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         .map(|(s, d)| reference::compile(s, *d))
         .collect::<Result<Vec<Reference>, String>>()?;
     check_finite(&specs, &trajectories, orders, &schedule)?;
+    // The static start is looked for first at the rest state the analysis would take with
+    // the outputs at z_d(t0) (a pendulum hanging, not balanced upright, as `servo analyze`
+    // linearizes); where it finds none, from the runtime's generic guesses.
+    let z0: Vec<f64> = trajectories
+        .iter()
+        .map(|tr| {
+            let mut d = [0.0];
+            tr.derivatives(t0, &mut d);
+            d[0]
+        })
+        .collect();
+    let rest = servo_model::rest_state(&model, &z0).ok();
+    let guess = rest.as_deref().map(|eq| rest_guess(eq, &compiled.unknowns));
     let start = moving_start(
         &model,
         kind,
@@ -327,6 +340,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         &specs,
         relative_degree.as_deref(),
         &schedule,
+        rest.as_deref(),
     )?;
     let n = dae.dimension();
     let mut k = vec![0.0; dae.known_len()];
@@ -338,6 +352,16 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let mut monitor = ConstraintMonitor::new(&compiled);
     let mut z_d = vec![0.0; trajectories.len()];
     let z_d_at = z_d_positions(orders);
+    // Every input's samples, for the rounding-noise check (the CSV's rows are not kept
+    // where no check reads them).
+    let mut inputs: Vec<(String, usize, Vec<f64>)> = model
+        .names(model.inputs())
+        .into_iter()
+        .filter_map(|name| {
+            let at = compiled.variables.iter().position(|(v, _)| *v == name)?;
+            Some((name, at, Vec::new()))
+        })
+        .collect();
     // The extended form picks its dummy derivatives anew where the pick degrades (the
     // runtime's dummy pivoting); each switch is said on stderr, the CSV is unchanged.
     let mut pick: Vec<usize> = compiled
@@ -390,13 +414,16 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             *zi = k[at];
         }
         monitor.record(t, &variables, &z_d);
+        for (_, at, samples) in &mut inputs {
+            samples.push(variables[*at]);
+        }
         table.row(csv.line(), t, &variables, iterations, residual, kappa);
         csv.push();
         rows += 1;
     };
     let solved = match &start {
         Some(w0) => servo_runtime::integrate_from_state(dae, &schedule, w0, known, visit),
-        None => servo_runtime::integrate(dae, &schedule, known, visit),
+        None => servo_runtime::integrate_from(dae, &schedule, guess.as_deref(), known, visit),
     };
     if let Err(e) = solved {
         let table = csv.finish()?;
@@ -424,6 +451,9 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             args.newton_tol
         ));
     }
+    for warning in noisy_inputs(&inputs, &compiled, args.dt) {
+        eprintln!("warning: {warning}");
+    }
     crate::api::record(|c| {
         c.newton_residual = Some(newton_worst);
         c.constraint_residual = Some(constraints.largest.as_ref().map_or(0.0, |l| l.0));
@@ -447,6 +477,80 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         }
     );
     conclude(args, &failures, rows)
+}
+
+/// The share of an input's range above which its step-to-step scatter is reported.
+const NOISE_SHARE: f64 = 1e-3;
+
+/// Inputs whose computed values are dominated by rounding noise (seed Sect. 4.1, Fig. 6: a
+/// form of high index amplifies the rounding errors of its states by about 1/Δt^(k−1) in an
+/// unknown of index k, and a low-pass plant hides that from the forward check): per input,
+/// a warning where its scatter is above [`NOISE_SHARE`] of its range.
+///
+/// The scatter is read from the differences of the input's samples: for a smooth signal the
+/// k-th difference is about Δt^k u^(k), smaller with every order, while for noise of size σ
+/// it grows, the 4th over the 3rd by √(70/20) ≈ 1.87 (their variances are C(2k, k) σ²). So
+/// where the 90th percentiles of |Δ⁴u| and |Δ³u| compare as noise does (ratio above 1.5),
+/// σ ≈ p90|Δ³u| / (1.645 √20).
+fn noisy_inputs(inputs: &[(String, usize, Vec<f64>)], compiled: &Compiled, dt: f64) -> Vec<String> {
+    let mut out = Vec::new();
+    for (name, _, u) in inputs {
+        let Some(sigma) = scatter(u) else {
+            continue;
+        };
+        let (lo, hi) = u
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+                (a.min(*x), b.max(*x))
+            });
+        let range = (hi - lo).max(f64::MIN_POSITIVE);
+        if sigma <= NOISE_SHARE * range {
+            continue;
+        }
+        let index = compiled
+            .unknowns
+            .iter()
+            .position(|u| u == name)
+            .and_then(|i| compiled.unknown_indices.get(i))
+            .copied()
+            .unwrap_or(0);
+        let amplification = if index > 1 {
+            format!(
+                " (in this form `{name}` has index {index}: rounding errors of the states reappear in it amplified by about 1/dt^{} = {:.0e})",
+                index - 1,
+                dt.powi(-(i32::from(index) - 1))
+            )
+        } else {
+            String::new()
+        };
+        out.push(format!(
+            "the input `{name}` is dominated by rounding noise: its step-to-step scatter is about {sigma:.2e}, {:.1}% of its range{amplification}; the forward check does not see such noise where the plant filters it. A form of lower index (`--formulation extended`, `projected` or `substituted`) or a larger step gives a smooth input",
+            100.0 * sigma / range
+        ));
+    }
+    out
+}
+
+/// The noise σ of a sampled signal where its 3rd and 4th differences show noise (see
+/// [`noisy_inputs`]); `None` where they do not, or there are too few samples.
+fn scatter(u: &[f64]) -> Option<f64> {
+    if u.len() < 40 || u.iter().any(|x| !x.is_finite()) {
+        return None;
+    }
+    let differences = |order: usize| -> Vec<f64> {
+        let mut d = u.to_vec();
+        for _ in 0..order {
+            d = d.windows(2).map(|w| w[1] - w[0]).collect();
+        }
+        d.iter_mut().for_each(|x| *x = x.abs());
+        d
+    };
+    let p90 = |mut d: Vec<f64>| -> f64 {
+        d.sort_by(f64::total_cmp);
+        d[(d.len() * 9) / 10]
+    };
+    let (d3, d4) = (p90(differences(3)), p90(differences(4)));
+    (d3 > 0.0 && d4 > 1.5 * d3).then(|| d3 / (1.645 * 20f64.sqrt()))
 }
 
 /// The checks of a written solution: the constraint check's failure, then (on the numbers
@@ -727,6 +831,7 @@ fn moving_start(
     specs: &[reference::Spec],
     relative_degree: Option<&[usize]>,
     schedule: &Schedule,
+    rest: Option<&[(String, f64)]>,
 ) -> Result<Option<Vec<f64>>, String> {
     // The reference derivatives a consistent state reads: up to r (the input's level), or
     // generously where r is unknown (the extended form reads what it needs).
@@ -750,8 +855,11 @@ fn moving_start(
     let moving_at = format!(
         "the reference of `{output}` is moving at t = {at} (its derivative of order {j} is {value:e})"
     );
-    let mut extended = match servo_model::compile(model, FormulationKind::Extended) {
-        Ok(c) => servo_model::backend::tape::build(&c),
+    let (mut extended, guess) = match servo_model::compile(model, FormulationKind::Extended) {
+        Ok(c) => (
+            servo_model::backend::tape::build(&c),
+            rest.map(|eq| rest_guess(eq, &c.unknowns)),
+        ),
         Err(e) => {
             eprintln!(
                 "warning: {moving_at}, but its consistent start needs the extended form, which does not apply ({e}): the solve starts from the static equilibrium, and the first steps carry the mismatch (start the reference at rest, e.g. by a smoothstep factor)"
@@ -771,7 +879,8 @@ fn moving_start(
         schedule.t0,
         &mut k0,
     );
-    let start = servo_runtime::consistent_start(&mut extended, schedule, None, &k0).map_err(
+    let start = servo_runtime::consistent_start(&mut extended, schedule, guess.as_deref(), &k0)
+        .map_err(
         |e| {
             let why = match e {
                 SolveError::Singular { .. } => "the servo-constraints' derivatives are not independent there, so the outputs cannot move as the reference does".to_owned(),
@@ -790,6 +899,21 @@ fn moving_start(
     servo_runtime::transfer_state(&extended, &start, dae, &mut w0)
         .map_err(|e| format!("error: the consistent start of `{}`: {e}", model.name()))?;
     Ok(Some(w0))
+}
+
+/// The analysis' equilibrium (by name) as a first guess of a form's unknowns, zero for those
+/// it does not hold (the velocities, a form's own unknowns): the static start's Newton
+/// homotopy then stays on that branch of the geometry, so the solve starts where `servo
+/// analyze` says the system rests.
+fn rest_guess(rest: &[(String, f64)], unknowns: &[String]) -> Vec<f64> {
+    unknowns
+        .iter()
+        .map(|u| {
+            rest.iter()
+                .find(|(name, _)| name == u)
+                .map_or(0.0, |(_, v)| *v)
+        })
+        .collect()
 }
 
 /// Every reference and the derivatives the formulation reads are finite at every time of the

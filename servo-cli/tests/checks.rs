@@ -760,3 +760,80 @@ fn an_unstable_model_fails_the_forward_check_with_its_growth_rate() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// An undamped three-mass chain driven at the last mass, output the first: flat, the input
+/// F = 3z + 61/8 z'' + 2 z'''' + z⁽⁶⁾/8 (by hand; for this z_d F(0.5) = −89.16969198 and
+/// F(1) = 3/2), and F has index 7 in the original form, so implicit Euler at Δt = 10⁻³
+/// carries the states' rounding errors into F amplified by about Δt⁻⁶ = 10¹⁸: F scatters
+/// by hundreds of newtons from step to step. The plant is a sixth-order low-pass, so the
+/// forward check passes (the seed's Fig. 6 shows such noise for the mass-on-car); the solve
+/// must say that the input is noise. The extended form (index 1) gives the exact input, with
+/// no such warning.
+#[test]
+fn an_input_dominated_by_rounding_noise_is_reported() {
+    let dir = scratch("noise");
+    let path = dir.join("chain3.servo");
+    std::fs::write(
+        &path,
+        "model Chain3Flat {
+            parameters { m1 = 1, m2 = 2, m3 = 0.5, k1 = 3, k2 = 2, k3 = 4 }
+            coordinates { x1, x2, x3 }
+            inputs { F }
+            mass_matrix { [m1, 0, 0], [0, m2, 0], [0, 0, m3] }
+            forces {
+                -k1*x1 + k2*(x2 - x1),
+                -k2*(x2 - x1) + k3*(x3 - x2),
+                -k3*(x3 - x2)
+            }
+            input_matrix { [0], [0], [1] }
+            outputs { z = x1 }
+        }",
+    )
+    .unwrap();
+    let solve = |form: &str| {
+        servo_status(&[
+            "solve",
+            path.to_str().unwrap(),
+            "--traj",
+            "z=smoothstep(0,1,0,2,6)",
+            "--dt",
+            "0.001",
+            "--t-end",
+            "1.5",
+            "--formulation",
+            form,
+            "--no-verify",
+        ])
+    };
+    let at = |out: &str, t: f64| {
+        let (header, data) = rows(out);
+        let f = col(&header, "F");
+        data.iter()
+            .find(|r| (r[0] - t).abs() < 1e-9)
+            .map(|r| r[f])
+            .unwrap()
+    };
+    let (code, out, err) = solve("original");
+    assert_eq!(code, Some(0), "{err}");
+    let warning = line(
+        &err,
+        "warning: the input `F` is dominated by rounding noise",
+    );
+    assert!(warning.contains("index 7"), "{warning}");
+    let scatter = number_after(warning, "its step-to-step scatter is about ");
+    assert!(scatter > 20.0, "{warning}");
+    assert!(
+        (at(&out, 0.5) + 89.16969198).abs() > 1.0,
+        "the noisy input is off"
+    );
+    let (code, out, err) = solve("extended");
+    assert_eq!(code, Some(0), "{err}");
+    assert!(!err.contains("rounding noise"), "{err}");
+    assert!(
+        (at(&out, 0.5) + 89.16969198).abs() < 1e-6,
+        "{}",
+        at(&out, 0.5)
+    );
+    assert!((at(&out, 1.0) - 1.5).abs() < 1e-6, "{}", at(&out, 1.0));
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -359,6 +359,53 @@ fn equilibrium_found_from_another_guess_where_zero_is_singular() {
     assert_eq!(data.len(), 501);
 }
 
+/// A cart with a pendulum in redundant coordinates (y up, rope (xp − x)² + yp² = l²): w = 0
+/// is singular for the rope, and the next generic guess (every unknown at 1) led Newton to the
+/// pendulum balanced upright (yp = +1), which the forward check, starting there too, passed.
+/// The solve must start where `servo analyze` linearized, the load hanging: yp = −l = −1 and,
+/// from the load's vertical balance m g + λ · 2 yp = 0 at rest, λ = −m g / 2 = −2.4525 (by
+/// hand), and it must stay hanging while the cart moves.
+#[test]
+fn the_static_start_is_the_equilibrium_the_analysis_describes() {
+    let dir = scratch("hanging_start");
+    let path = dir.join("cart_pendulum.servo");
+    std::fs::write(
+        &path,
+        "model CartPendRed {
+            parameters { mc = 1, m = 0.5, l = 1, g = 9.81 }
+            coordinates { x, xp, yp }
+            inputs { F }
+            kinetic_energy = mc/2*der(x)^2 + m/2*(der(xp)^2 + der(yp)^2);
+            potential_energy = m*g*yp;
+            generalized_forces { x = F }
+            constraints { (xp - x)^2 + yp^2 - l^2 }
+            outputs { z = x }
+        }",
+    )
+    .unwrap();
+    let (ok, out, err) = servo(&[
+        "solve",
+        path.to_str().unwrap(),
+        "--traj",
+        "z=smoothstep(0,1,0,2,4)",
+        "--dt",
+        "0.005",
+        "--method",
+        "bdf3",
+    ]);
+    assert!(ok, "{err}");
+    let (header, data) = rows(&out);
+    let col = |name: &str| header.iter().position(|h| h == name).expect(name);
+    let first = &data[0];
+    assert!((first[col("yp")] + 1.0).abs() < 1e-12, "{first:?}");
+    assert!((first[col("lambda1")] + 2.4525).abs() < 1e-9, "{first:?}");
+    assert!(
+        data.iter().all(|r| r[col("yp")] < 0.0),
+        "the load went above the cart"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 /// The extended form is derived at the `--param` values, not at the file's defaults: with a
 /// damper (d = 1) the chain's relative degree drops from 4 to 3 (seed Sect. 4.3), so the
 /// extended form of the undamped file would solve another model. Checked against a second
