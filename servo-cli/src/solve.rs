@@ -833,14 +833,17 @@ impl<'a> Table<'a> {
         Table { compiled }
     }
 
+    /// The header line. The columns after the model's variables are the names the DSL
+    /// reserves for them ([`servo_model::SOLVE_COLUMNS`]), so no model can repeat one.
     pub(crate) fn header(&self, condition: bool) -> String {
+        let [iterations, residual, kappa] = servo_model::SOLVE_COLUMNS;
         let mut names = vec!["t"];
         names.extend(self.compiled.variables.iter().map(|(n, _)| n.as_str()));
-        names.extend(["newton_iterations", "residual_norm"]);
-        let mut s = names.join(",");
+        names.extend([iterations, residual]);
         if condition {
-            s.push_str(",condition_number");
+            names.push(kappa);
         }
+        let mut s = names.join(",");
         s.push('\n');
         s
     }

@@ -36,7 +36,7 @@ pub use backend::compiled::{CompileError, Compiled, Source};
 pub use diagnostic::{Diagnostic, Diagnostics};
 pub use formulation::{Formulation, FormulationError, FormulationKind, available, formulate};
 pub use front::parser::{parse_expression, parse_models, parse_source};
-pub use front::{LOWERING_WORK_LIMIT, compile_source, constant_number, lower};
+pub use front::{LOWERING_WORK_LIMIT, SOLVE_COLUMNS, compile_source, constant_number, lower};
 pub use model::{Form, Model, Output, Parameter, ParameterError};
 pub use pipeline::{Artifacts, PipelineError, artifacts, codegen_source, compile, emit, tape};
 pub use reference::{ExpressionReference, ReferenceError};

@@ -23,6 +23,7 @@ use std::collections::HashMap;
 
 pub use constant::constant_number;
 pub use limits::{LOWERING_WORK_LIMIT, MAX_DIMENSION, MAX_EXPONENT, MAX_SIZE, MAX_SUM_TERMS};
+pub use scope::SOLVE_COLUMNS;
 pub(crate) use scope::is_rust_keyword;
 
 use crate::diagnostic::Diagnostics;

@@ -38,9 +38,18 @@ const GENERATED_CONSTANTS: [&str; 7] = [
     "SOURCE",
 ];
 
+/// The columns `servo solve` writes next to the model's own names (DESIGN.md, the solve CSV:
+/// `t` first, the multipliers `lambda1`, … where there are geometric constraints, and these):
+/// a declared name of one of them would head a second column of that name, and the CSV
+/// readers (`servo simulate`, `--traj z=@run.csv`) refuse duplicate columns. `t` is reserved
+/// anyway (the time), the multipliers by `Lowerer::check_multiplier_names`.
+pub const SOLVE_COLUMNS: [&str; 3] = ["newton_iterations", "residual_norm", "condition_number"];
+
 impl Context<'_> {
     /// Declare `name`; false (and an error) if it is taken or reserved. A reserved name is
-    /// still entered, poisoned, so that its uses add no "unknown name" errors.
+    /// still entered, poisoned, so that its uses add no "unknown name" errors. A name of a
+    /// solve column ([`SOLVE_COLUMNS`]) is an error but declared as usual (true), so that the
+    /// rest of the model is checked as written.
     pub(super) fn declare(&mut self, name: &str, entity: Entity, span: Span) -> bool {
         if matches!(name, "pi" | "t") || FUNCTIONS.contains(&name) {
             self.error(
@@ -59,6 +68,12 @@ impl Context<'_> {
                 format!("duplicate name `{name}`: it is already declared in this model"),
             );
             return false;
+        }
+        if SOLVE_COLUMNS.contains(&name) {
+            self.error(
+                span,
+                format!("`{name}` is reserved (`servo solve` writes a column `{name}` next to the model's names): choose another name"),
+            );
         }
         self.scope.names.insert(name.to_owned(), (entity, span));
         true
