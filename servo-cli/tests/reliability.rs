@@ -21,6 +21,7 @@ fn entries(dir: &Path) -> Vec<String> {
 }
 
 const CAR: &str = "models/mass_on_car.servo";
+const LAGGED: &str = "docs/examples/lagged_oscillator.servo";
 const TRAJ: &str = "z=smoothstep(0.5,2.5,0,10,4)";
 
 /// Every failure before the results exist: the message, a non-zero exit, the old outputs
@@ -63,6 +64,11 @@ fn bad_input_fails_clearly_and_leaves_the_outputs_alone() {
         (
             vec![CAR, "--traj", TRAJ, "--param", "k=1/0"],
             "division by zero",
+        ),
+        (
+            // `der(Fa) = (u - Fa) / tau`: a value that makes a divisor of the model zero.
+            vec![LAGGED, "--traj", TRAJ, "--param", "tau=0"],
+            "`--param tau=0`: division by zero: the model's divisor `tau` is 0 at the parameter values (tau = 0)",
         ),
         (vec![CAR], "no trajectory for the output `z`"),
         (

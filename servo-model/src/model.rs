@@ -12,8 +12,8 @@
 //! **Invariants** (established by the front end, relied on by every later stage): `M` is
 //! n×n and does not depend on v or u; `q` has n entries and no inputs; `B` is n×m and
 //! depends on y only; `f` is affine in u; outputs depend on y and w only; as many outputs as
-//! inputs; every expression is defined (no division by a constant zero); every parameter has
-//! a finite value.
+//! inputs; every expression is defined (no division by a constant zero, nor by a divisor that
+//! is zero at the parameter values); every parameter has a finite value.
 //!
 //! A `Model` is never mutated once built: its fields are private, and a stage that needs to
 //! derive new expressions works on its own copy of the arena ([`Model::cas`] cloned). Other
@@ -77,6 +77,9 @@ pub struct Model {
     input_matrix: Matrix,
     constraints: Vec<ExprId>,
     dynamics: Vec<ExprId>,
+    /// The divisors written in the model that involve parameters: none is zero at the
+    /// parameter values.
+    divisors: Vec<ExprId>,
 }
 
 /// The pieces of a [`Model`], as the front end builds them (nothing else constructs one).
@@ -100,6 +103,7 @@ pub(crate) struct ModelParts {
     pub(crate) input_matrix: Matrix,
     pub(crate) constraints: Vec<ExprId>,
     pub(crate) dynamics: Vec<ExprId>,
+    pub(crate) divisors: Vec<ExprId>,
 }
 
 /// Why [`Model::with_parameters`] refused a value.
@@ -114,7 +118,8 @@ pub enum ParameterError {
     },
     /// The same parameter was given twice.
     Duplicate(String),
-    /// The value is not a finite constant expression.
+    /// The value is not a finite constant expression, or a divisor of the model is zero
+    /// at it.
     Value {
         /// The parameter.
         name: String,
@@ -167,6 +172,7 @@ impl Model {
             input_matrix: parts.input_matrix,
             constraints: parts.constraints,
             dynamics: parts.dynamics,
+            divisors: parts.divisors,
         }
     }
 
@@ -295,7 +301,8 @@ impl Model {
 
     /// The same model taken at other parameter values: `(name, exact constant expression)`
     /// pairs such as `("alpha", "pi/4")`; the others keep their values. Every value must be a
-    /// finite constant (numbers, `pi`, arithmetic, the functions).
+    /// finite constant (numbers, `pi`, arithmetic, the functions), and no divisor written in
+    /// the model may be zero at the new values.
     pub fn with_parameters(&self, values: &[(&str, &str)]) -> Result<Model, ParameterError> {
         let mut m = self.clone();
         let mut given: Vec<&str> = Vec::new();
@@ -325,6 +332,40 @@ impl Model {
                 });
             }
             m.parameters[i].value = value;
+        }
+        // Every expression stays defined: no divisor written in the model may vanish at the
+        // new values (the front end checks the defaults the same way).
+        let values: HashMap<Symbol, ExprId> =
+            m.parameters.iter().map(|p| (p.symbol, p.value)).collect();
+        for d in m.divisors.clone() {
+            let at = m.cas.substitute(d, &values);
+            if !m.cas.is_zero(at) {
+                continue;
+            }
+            let free = m.cas.free_symbols(d);
+            let involved: Vec<&Parameter> = m
+                .parameters
+                .iter()
+                .filter(|p| free.contains(&p.symbol))
+                .collect();
+            // At the defaults the divisor is not zero, so a parameter given here is in it.
+            let name = involved
+                .iter()
+                .find(|p| given.contains(&p.name.as_str()))
+                .or(involved.first())
+                .map_or_else(String::new, |p| p.name.clone());
+            let at: Vec<String> = involved
+                .iter()
+                .map(|p| format!("{} = {}", p.name, m.cas.print(p.value)))
+                .collect();
+            return Err(ParameterError::Value {
+                name,
+                message: format!(
+                    "division by zero: the model's divisor `{}` is 0 at the parameter values ({})",
+                    m.cas.print(d),
+                    at.join(", ")
+                ),
+            });
         }
         Ok(m)
     }

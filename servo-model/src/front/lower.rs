@@ -9,7 +9,7 @@
 //!
 //! Sizes are bounded by [`super::limits`].
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 
 use proc_macro2::Span;
 use servo_cas::{Cas, ExprId, Matrix, Rational, Symbol};
@@ -45,6 +45,8 @@ pub(super) struct Lowerer<'a> {
     input_matrix: Option<Matrix>,
     constraints: Vec<ExprId>,
     dynamics: Vec<ExprId>,
+    /// The divisors written in the model that involve parameters.
+    divisors: BTreeSet<ExprId>,
 }
 
 impl<'a> Lowerer<'a> {
@@ -64,6 +66,7 @@ impl<'a> Lowerer<'a> {
             input_matrix: None,
             constraints: Vec::new(),
             dynamics: Vec::new(),
+            divisors: BTreeSet::new(),
         }
     }
 
@@ -168,6 +171,7 @@ impl<'a> Lowerer<'a> {
                 .unwrap_or_else(|| Matrix::zeros(n, m, zero)),
             constraints: std::mem::take(&mut self.constraints),
             dynamics: std::mem::take(&mut self.dynamics),
+            divisors: std::mem::take(&mut self.divisors).into_iter().collect(),
             cas: {
                 // The later stages get the default budget each.
                 self.cx.cas.set_work_limit(servo_cas::DEFAULT_WORK_LIMIT);
@@ -211,6 +215,12 @@ impl<'a> Lowerer<'a> {
                 if *op == BinOp::Div && b == self.cx.cas.zero() {
                     self.cx
                         .error(rhs.span, "division by zero: the divisor is the constant 0");
+                    return None;
+                }
+                if *op == BinOp::Div
+                    && let Some(message) = self.divisor_vanishes(b)
+                {
+                    self.cx.error(rhs.span, message);
                     return None;
                 }
                 if *op == BinOp::Pow
@@ -270,6 +280,40 @@ impl<'a> Lowerer<'a> {
             return None;
         }
         Some(v)
+    }
+
+    /// A divisor that involves parameters is recorded (`Model::with_parameters` checks it at
+    /// other values); where it is identically zero at the parameters' values (`a - 1` with
+    /// `a = 1`), the message saying so. Every expression of the model must be defined at
+    /// them (the analysis, the tape and the generated code evaluate there).
+    fn divisor_vanishes(&mut self, divisor: ExprId) -> Option<String> {
+        let free = self.cx.cas.free_symbols(divisor);
+        let involved: Vec<(Symbol, ExprId, String)> = self
+            .cx
+            .parameters
+            .iter()
+            .filter(|p| free.contains(&p.symbol))
+            .map(|p| (p.symbol, p.value, p.name.clone()))
+            .collect();
+        if involved.is_empty() {
+            return None;
+        }
+        self.divisors.insert(divisor);
+        let values: HashMap<Symbol, ExprId> = involved.iter().map(|(s, v, _)| (*s, *v)).collect();
+        let at = self.cx.cas.substitute(divisor, &values);
+        if !self.cx.cas.is_zero(at) {
+            return None;
+        }
+        let cas = &self.cx.cas;
+        let values: Vec<String> = involved
+            .iter()
+            .map(|(_, v, name)| format!("{name} = {}", cas.print(*v)))
+            .collect();
+        Some(format!(
+            "division by zero: the divisor `{}` is 0 at the parameter values ({})",
+            cas.print(divisor),
+            values.join(", ")
+        ))
     }
 
     fn name(&mut self, n: &proc_macro2::Ident, env: &HashMap<String, i64>) -> Option<ExprId> {

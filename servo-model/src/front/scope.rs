@@ -165,7 +165,25 @@ impl Context<'_> {
                     self.declare(&name, Entity::Poisoned, b.name.span());
                     continue;
                 }
-                let value = constant(&mut self.cas, &b.value, &mut self.diags);
+                let mut value = constant(&mut self.cas, &b.value, &mut self.diags);
+                // Defined but not a real number (`sqrt(-4)`) or beyond f64 (`10^400`): the
+                // analysis, the tape and the generated `Default` need a finite value, as
+                // `--param` does (`Model::with_parameters`).
+                if let Some(v) = value
+                    && !self.cas.eval_constant(v).is_some_and(f64::is_finite)
+                {
+                    let printed = self.cas.print(v);
+                    let shown = if printed.len() <= 40 {
+                        format!(", `{printed}`,")
+                    } else {
+                        String::new()
+                    };
+                    self.error(
+                        b.name.span(),
+                        format!("the value of the parameter `{name}`{shown} is not a finite number (a parameter is a real number within the range of f64)"),
+                    );
+                    value = None;
+                }
                 let symbol = self.cas.symbol(&name);
                 if self.declare(&name, Entity::Parameter(symbol), b.name.span())
                     && let Some(value) = value
