@@ -138,14 +138,7 @@ fn analysis_tokens(a: &Analysis) -> TokenStream {
 /// The names of one formulation's items: its type (`MassOnCarOriginal`), its constructor
 /// on the parameter struct (`original`), and its `FormulationKind` variant.
 fn names(c: &Compiled, model_name: &Ident) -> (Ident, Ident, Ident) {
-    let suffix = match c.kind {
-        FormulationKind::Original => "Original",
-        FormulationKind::Projected => "Projected",
-        FormulationKind::Substituted => "Substituted",
-        // Not `Extended`: `MassOnCar` + `Extended` is the model `MassOnCarExtended`.
-        FormulationKind::Extended => "Index1",
-        FormulationKind::Forward => "Forward",
-    };
+    let suffix = crate::front::formulation_type_suffix(c.kind);
     let variant = match c.kind {
         FormulationKind::Extended => "Extended",
         _ => suffix,

@@ -216,7 +216,10 @@ fn expand_file(args: &FileArgs) -> TokenStream {
 /// The stand-ins for the models of a file that did not compile, renamed to `name` if given.
 fn file_stubs(src: &str, name: Option<&str>) -> TokenStream {
     match crate::front::parser::parse_source(src) {
-        Ok(asts) => asts.iter().map(|a| stub::for_ast(a, name)).collect(),
+        Ok(asts) => (0..asts.len())
+            .filter(|&i| name.is_some() || !defined_before(&asts, i))
+            .map(|i| stub::for_ast(&asts[i], name))
+            .collect(),
         Err(_) => match (name, src.parse::<TokenStream>()) {
             (Some(n), _) => {
                 let n = quote::format_ident!("{}", n);
@@ -242,7 +245,7 @@ fn expand_inline(input: TokenStream) -> TokenStream {
     };
     let mut out = TokenStream::new();
     for (i, ast) in asts.iter().enumerate() {
-        let duplicate = asts[..i].iter().any(|a| a.name == ast.name);
+        let duplicate = defined_before(&asts, i);
         match crate::front::lower_in_file(&asts, i, &HashMap::new()) {
             Ok(m) => match crate::pipeline::emit(&m, &source) {
                 Ok(items) => out.extend(items),
@@ -253,7 +256,8 @@ fn expand_inline(input: TokenStream) -> TokenStream {
             },
             Err(d) => {
                 out.extend(errors(&d));
-                // A second model of a name: the first defines the names already.
+                // A second model of a name, or one whose types an earlier model defines:
+                // the stand-ins would define them twice.
                 if !duplicate {
                     out.extend(stub::for_ast(ast, None));
                 }
@@ -263,10 +267,46 @@ fn expand_inline(input: TokenStream) -> TokenStream {
     out
 }
 
+/// Whether an earlier model of `asts` defines a type that `asts[i]`'s items (or stand-ins)
+/// would define: a model of the same name, or one like `M` before `MOriginal`.
+fn defined_before(asts: &[crate::front::ast::ModelAst], i: usize) -> bool {
+    asts[..i].iter().any(|a| a.name == asts[i].name) || crate::front::type_clash(asts, i).is_some()
+}
+
 fn errors(d: &Diagnostics) -> TokenStream {
     d.iter().map(|e| error_at(e.span, &e.message)).collect()
 }
 
 fn error_at(span: Span, msg: &str) -> TokenStream {
     quote_spanned! { span=> ::core::compile_error!(#msg); }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `M`'s original formulation is the type `MOriginal`: a model `MOriginal` next to it is
+    /// one error naming both, and no stand-in defines `MOriginal` a second time (rustc's
+    /// E0428 on top of the error).
+    #[test]
+    fn models_whose_generated_types_meet_are_one_error_and_define_each_type_once() {
+        let src = "model M { coordinates { x } inputs { u } mass_matrix { [1] } \
+                   input_matrix { [1] } outputs { z = x } } \
+                   model MOriginal { coordinates { x } inputs { u } mass_matrix { [1] } \
+                   input_matrix { [1] } outputs { z = x } }";
+        let out = expand(src.parse().unwrap()).to_string();
+        let errors: Vec<&str> = out
+            .match_indices("compile_error")
+            .map(|(i, _)| &out[i..])
+            .collect();
+        assert_eq!(errors.len(), 1, "{out}");
+        assert!(
+            errors[0].contains("model `MOriginal` and model `M`")
+                && errors[0].contains("the original formulation of `M`"),
+            "{}",
+            errors[0]
+        );
+        assert_eq!(out.matches("struct MOriginal ").count(), 1, "{out}");
+        assert_eq!(out.matches("struct M ").count(), 1, "{out}");
+    }
 }

@@ -8,6 +8,7 @@
 
 use proc_macro2::{Ident, TokenStream, TokenTree};
 use quote::{format_ident, quote};
+use servo_runtime::FormulationKind;
 
 use crate::front::ast::{ModelAst, SectionKind};
 
@@ -58,20 +59,14 @@ pub fn named(name: &str, params: &[&str]) -> TokenStream {
 }
 
 fn items(name: &Ident, params: &[Ident]) -> TokenStream {
-    let kinds = [
-        ("Original", "original", false),
-        ("Projected", "projected", false),
-        ("Substituted", "substituted", false),
-        ("Index1", "extended", true),
-        ("Forward", "forward", false),
-    ];
     let mut forms = TokenStream::new();
     let mut ctors = TokenStream::new();
-    for (suffix, ctor, optional) in kinds {
-        let ty = format_ident!("{}{}", name, suffix);
-        let ctor = format_ident!("{}", ctor);
+    for kind in FormulationKind::ALL {
+        let ty = format_ident!("{}{}", name, crate::front::formulation_type_suffix(kind));
+        let ctor = format_ident!("{}", kind.as_str());
         forms.extend(form(&ty, name));
-        ctors.extend(if optional {
+        // The extended form exists at the default parameters only (`Option`).
+        ctors.extend(if kind == FormulationKind::Extended {
             quote! { pub fn #ctor(self) -> ::core::option::Option<#ty> { ::core::option::Option::None } }
         } else {
             quote! { pub fn #ctor(self) -> #ty { #ty { params: self } } }

@@ -24,7 +24,7 @@ use std::collections::HashMap;
 pub use constant::constant_number;
 pub use limits::{LOWERING_WORK_LIMIT, MAX_DIMENSION, MAX_EXPONENT, MAX_SIZE, MAX_SUM_TERMS};
 pub use scope::SOLVE_COLUMNS;
-pub(crate) use scope::is_rust_keyword;
+pub(crate) use scope::{formulation_type_suffix, is_rust_keyword, type_clash};
 
 use crate::diagnostic::Diagnostics;
 use crate::model::Model;
@@ -49,8 +49,10 @@ pub fn compile_source(src: &str, consts: &HashMap<String, i64>) -> Result<Vec<Mo
 }
 
 /// Lower model `i` of a file's `asts`, with the rules of a file: a name an earlier model
-/// has is an error (two types of one name in generated code), and so is a model that
-/// declares neither coordinates nor states (nothing to move).
+/// has is an error (two types of one name in generated code), so is a name whose generated
+/// types meet an earlier model's (`MOriginal` after `M`, whose original formulation is the
+/// type `MOriginal`), and so is a model that declares neither coordinates nor states
+/// (nothing to move).
 pub fn lower_in_file(
     asts: &[ModelAst],
     i: usize,
@@ -69,6 +71,10 @@ pub fn lower_in_file(
                 at.column + 1
             ),
         );
+        return Err(diags);
+    }
+    if let Some((_, message)) = type_clash(asts, i) {
+        diags.push(ast.name.span(), message);
         return Err(diags);
     }
     let m = lower(ast, consts)?;

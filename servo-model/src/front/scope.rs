@@ -4,8 +4,9 @@
 use std::collections::{HashMap, HashSet};
 
 use proc_macro2::Span;
+use servo_runtime::FormulationKind;
 
-use super::ast::{Declared, SectionKind};
+use super::ast::{Declared, ModelAst, SectionKind};
 use super::constant::{FUNCTIONS, constant};
 use super::context::{Class, Context, Entity};
 use super::limits::{MAX_DIMENSION, MAX_SIZE};
@@ -24,6 +25,35 @@ const RUST_KEYWORDS: [&str; 52] = [
 /// Whether `name` is a Rust keyword (so it cannot name a generated item or field).
 pub(crate) fn is_rust_keyword(name: &str) -> bool {
     RUST_KEYWORDS.contains(&name)
+}
+
+/// The suffix of a formulation's generated type (`MassOnCar` + `Original`). Not `Extended`
+/// for the extended form: `MassOnCar` + `Extended` is the model `MassOnCarExtended`.
+pub(crate) fn formulation_type_suffix(kind: FormulationKind) -> &'static str {
+    match kind {
+        FormulationKind::Original => "Original",
+        FormulationKind::Projected => "Projected",
+        FormulationKind::Substituted => "Substituted",
+        FormulationKind::Extended => "Index1",
+        FormulationKind::Forward => "Forward",
+    }
+}
+
+/// The types the code of model `model` defines, each with what it is: the parameter struct
+/// (`model` itself) and one per formulation (`<model>Original`, …), whether the model has
+/// that formulation or not (the stand-ins of a failed model define them all).
+pub(crate) fn generated_types(model: &str) -> Vec<(String, String)> {
+    let mut types = vec![(
+        model.to_owned(),
+        format!("the parameter struct of `{model}`"),
+    )];
+    types.extend(FormulationKind::ALL.into_iter().map(|kind| {
+        (
+            format!("{model}{}", formulation_type_suffix(kind)),
+            format!("the {} formulation of `{model}`", kind.as_str()),
+        )
+    }));
+    types
 }
 
 /// The associated constants every generated model type has: a `const` whose upper-case name
@@ -295,4 +325,33 @@ impl Context<'_> {
             }
         }
     }
+}
+
+/// The first model before `asts[i]` whose generated code would define a type that
+/// `asts[i]`'s also defines (`M`'s original formulation `MOriginal` and the model
+/// `MOriginal`): its index, and the message for `asts[i]`. Models of one name are reported
+/// as such by the caller.
+pub(crate) fn type_clash(asts: &[ModelAst], i: usize) -> Option<(usize, String)> {
+    let name = asts[i].name.to_string();
+    let ours = generated_types(&name);
+    asts[..i].iter().enumerate().find_map(|(j, other)| {
+        let other_name = other.name.to_string();
+        if other_name == name {
+            return None;
+        }
+        let theirs = generated_types(&other_name);
+        let (ty, mine) = ours
+            .iter()
+            .find(|(ty, _)| theirs.iter().any(|(t, _)| t == ty))?;
+        let (_, its) = theirs.iter().find(|(t, _)| t == ty)?;
+        let at = other.name.span().start();
+        Some((
+            j,
+            format!(
+                "model `{name}` and model `{other_name}` (line {}, column {}) would both define the type `{ty}` in the generated code: it is {mine} and {its}; rename one of the models",
+                at.line,
+                at.column + 1
+            ),
+        ))
+    })
 }
