@@ -122,3 +122,42 @@ model CraneMinimal {
         );
     }
 }
+
+/// Inputs whose columns are linearly dependent are never all determined, in the mechanics and
+/// in the first-order dynamics: the analysis and the extended form (which reduces the index
+/// itself) both say so, with the rank and the combinations that act. Here u1 and u2 drive
+/// the states only as u1 + 2 u2 (the rows (1, 2) and (2, 4) of ∂f/∂u), the force F the mass.
+#[test]
+fn dependent_inputs_are_named_with_the_combinations_that_act() {
+    let src = r#"
+model Lagged {
+    coordinates { x }
+    states { w1, w2 }
+    inputs { F, u1, u2 }
+    mass_matrix { [1] }
+    forces { -x + w1 + w2 }
+    input_matrix { [1, 0, 0] }
+    dynamics { der(w1) = -w1 + u1 + 2*u2, der(w2) = -w2 + 2*u1 + 4*u2 }
+    outputs { z1 = x, z2 = w1, z3 = w2 }
+}
+"#;
+    let models = compile_source(src, &HashMap::new())
+        .unwrap_or_else(|d| panic!("{}", d.render("test", src)));
+    let expected = servo_model::AnalysisError::DependentInputs {
+        rank: 2,
+        inputs: 3,
+        acting: vec!["F".to_owned(), "u1 + 2*u2".to_owned()],
+        with_dynamics: true,
+    };
+    let e = analyze(&models[0]).expect_err("dependent inputs");
+    assert_eq!(e, expected, "{e}");
+    assert!(
+        e.to_string()
+            .contains("rank 2 < 3 inputs (only F and u1 + 2*u2 act"),
+        "{e}"
+    );
+    match servo_model::formulate(&models[0], servo_model::FormulationKind::Extended) {
+        Err(servo_model::FormulationError::Analysis(e)) => assert_eq!(e, expected, "{e}"),
+        other => panic!("expected the analysis error, got {:?}", other.err()),
+    }
+}

@@ -105,6 +105,76 @@ pub fn coupling_matrix(model: &Model, cas: &mut Cas) -> Result<Matrix, AnalysisE
     Ok(p)
 }
 
+/// The inputs act through B (Eq. 2.2) and their coefficients in the first-order dynamics
+/// only: where the columns of `[B; ∂f/∂u]` are linearly dependent (generic rank below the
+/// number of inputs), some combinations of the inputs move nothing, and the servo-constraints
+/// cannot determine the inputs however often they are differentiated. An error naming the
+/// combinations that do act (`F1 + 2*F2` for B = [[1, 2], [1, 2]]), each the model's row of
+/// inputs scaled to a leading coefficient 1.
+pub(super) fn independent_inputs(model: &Model, cas: &mut Cas) -> Result<(), AnalysisError> {
+    let inputs = model.inputs();
+    if inputs.is_empty() {
+        return Ok(());
+    }
+    let b = model.input_matrix();
+    let mut rows: Vec<Vec<ExprId>> = (0..b.rows()).map(|i| b.row(i).to_vec()).collect();
+    let mut with_dynamics = false;
+    for f in model.dynamics() {
+        let row: Vec<ExprId> = inputs.iter().map(|u| cas.diff(*f, *u)).collect();
+        if row.iter().any(|e| !cas.is_zero_literal(*e)) {
+            with_dynamics = true;
+            rows.push(row);
+        }
+    }
+    let rank = if rows.is_empty() {
+        0
+    } else {
+        let g = Matrix::from_rows(rows.clone())?;
+        cas.rank(&g)
+    };
+    if rank == inputs.len() {
+        return Ok(());
+    }
+    // The rows that raise the rank, in order: a basis of the combinations that act.
+    let mut kept: Vec<Vec<ExprId>> = Vec::new();
+    for row in rows {
+        let mut trial = kept.clone();
+        trial.push(row.clone());
+        let t = Matrix::from_rows(trial)?;
+        if cas.rank(&t) > kept.len() {
+            kept.push(row);
+        }
+    }
+    let acting = kept
+        .iter()
+        .map(|row| {
+            let lead = row
+                .iter()
+                .copied()
+                .find(|e| !cas.is_zero_literal(*e))
+                .unwrap_or_else(|| cas.one());
+            let terms: Vec<ExprId> = row
+                .iter()
+                .zip(inputs)
+                .map(|(c, u)| {
+                    let c = cas.div(*c, lead);
+                    let u = cas.sym_expr(*u);
+                    cas.mul2(c, u)
+                })
+                .collect();
+            let combination = cas.add(&terms);
+            let combination = cas.simplify(combination);
+            cas.print(combination)
+        })
+        .collect();
+    Err(AnalysisError::DependentInputs {
+        rank,
+        inputs: inputs.len(),
+        acting,
+        with_dynamics,
+    })
+}
+
 /// The realization of a coupling of generic rank `rank` for `outputs` outputs.
 pub fn realization(rank: usize, outputs: usize) -> Realization {
     if outputs > 0 && rank == outputs {

@@ -13,7 +13,7 @@ use std::collections::HashMap;
 
 use servo_cas::{Cas, ExprId, Matrix, Symbol};
 
-use super::coupling::{accelerations_with_multipliers, jacobian};
+use super::coupling::{accelerations_with_multipliers, independent_inputs, jacobian};
 use super::error::AnalysisError;
 use super::flow::{Flow, state_flow};
 use super::generic::sampled_rank;
@@ -61,6 +61,9 @@ pub(crate) fn reduction(
     cas: &mut Cas,
     at: Option<&RestPoint>,
 ) -> Result<Reduction, AnalysisError> {
+    // Inputs whose columns are dependent are never all determined, however often the
+    // constraints are differentiated: say so, with the combinations that act.
+    independent_inputs(model, cas)?;
     let lambdas = model.multipliers();
     let a = accelerations_with_multipliers(model, cas, lambdas)?;
     let mut flow = state_flow(model, cas, &a);
