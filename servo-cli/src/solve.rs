@@ -201,11 +201,11 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             return Err("error: the references contain no smoothstep and no samples, so nothing ends the run: give `--t-end T`".to_owned().into());
         }
     };
-    if t_end.is_nan() || t_end <= t0 {
-        return Err(format!("error: `--t-end {t_end}` is not after the start time {t0}").into());
-    }
     if !t_end.is_finite() {
         return Err(format!("error: `--t-end {t_end}`: the end time must be finite").into());
+    }
+    if t_end <= t0 {
+        return Err(format!("error: `--t-end {t_end}` is not after the start time {t0}").into());
     }
     for (spec, p) in specs.iter().zip(&probes) {
         if let Some((_, last)) = p.samples_span()
@@ -739,6 +739,10 @@ fn moving_start(
         let probe = reference::compile(spec, r)?;
         let mut d = vec![0.0; r + 1];
         probe.derivatives(schedule.t0, &mut d);
+        // A NaN is not motion: `exp(-1/t^2)` has the derivative 0/0 at t = 0 as computed.
+        if let Some(j) = d.iter().position(|v| !v.is_finite()) {
+            return Err(not_finite(spec, j, schedule.t0));
+        }
         if let Some(j) = (1..=r).find(|&j| d[j] != 0.0) {
             moving.get_or_insert((o.name.clone(), j, d[j]));
         }
@@ -807,20 +811,26 @@ pub(crate) fn check_finite(
             let t = schedule.time(i);
             tr.derivatives(t, &mut out);
             if let Some(j) = out.iter().position(|v| !v.is_finite()) {
-                let what = if j == 0 {
-                    "its value".to_owned()
-                } else {
-                    format!("its derivative of order {j}")
-                };
-                return Err(format!(
-                    "error: `--traj {}`: {what} is not finite at t = {}",
-                    spec.spec,
-                    time(t)
-                ));
+                return Err(not_finite(spec, j, t));
             }
         }
     }
     Ok(())
+}
+
+/// The error for a reference whose derivative of order `j` (0: its value) is not finite at
+/// `t`.
+fn not_finite(spec: &reference::Spec, j: usize, t: f64) -> String {
+    let what = if j == 0 {
+        "its value".to_owned()
+    } else {
+        format!("its derivative of order {j}")
+    };
+    format!(
+        "error: `--traj {}`: {what} is not finite at t = {}",
+        spec.spec,
+        time(t)
+    )
 }
 
 /// The CSV columns of DESIGN.md, read from a solution row through the compiled formulation.

@@ -172,6 +172,13 @@ fn bad_references_are_errors_that_write_nothing() {
         ("z=sin(2*pi*t", Some("2"), "is never closed"),
         ("z=1/t", Some("2"), "its value is not finite at t = 0"),
         ("z=ln(t - 1)", Some("2"), "not finite"),
+        // Smooth, but its derivative as computed, 2/t^3·exp(-1/t^2), is 0/0 at t = 0: not
+        // finite, not "moving".
+        (
+            "z=exp(-1/t^2)",
+            Some("2"),
+            "`--traj z=exp(-1/t^2)`: its derivative of order 1 is not finite at t = 0",
+        ),
         ("z=0.2*sin(t)", None, "give `--t-end T`"),
         ("z=step(0,1)", Some("2"), "unknown function `step`"),
         ("z=smoothstep(0,1,t,2,4)", Some("2"), "constants"),

@@ -96,6 +96,14 @@ fn bad_input_fails_clearly_and_leaves_the_outputs_alone() {
             vec![CAR, "--traj", TRAJ, "--t-end=-1"],
             "not after the start time",
         ),
+        (
+            vec![CAR, "--traj", TRAJ, "--t-end=nan"],
+            "`--t-end NaN`: the end time must be finite",
+        ),
+        (
+            vec![CAR, "--traj", TRAJ, "--t-end=inf"],
+            "`--t-end inf`: the end time must be finite",
+        ),
     ];
     for (args, expected) in cases {
         let mut full = vec!["solve"];
