@@ -4,8 +4,9 @@
 use std::collections::{HashMap, HashSet};
 
 use proc_macro2::Span;
+use servo_runtime::FormulationKind;
 
-use super::ast::{Declared, SectionKind};
+use super::ast::{Declared, ModelAst, SectionKind};
 use super::constant::{FUNCTIONS, constant};
 use super::context::{Class, Context, Entity};
 use super::limits::{MAX_DIMENSION, MAX_SIZE};
@@ -26,6 +27,35 @@ pub(crate) fn is_rust_keyword(name: &str) -> bool {
     RUST_KEYWORDS.contains(&name)
 }
 
+/// The suffix of a formulation's generated type (`MassOnCar` + `Original`). Not `Extended`
+/// for the extended form: `MassOnCar` + `Extended` is the model `MassOnCarExtended`.
+pub(crate) fn formulation_type_suffix(kind: FormulationKind) -> &'static str {
+    match kind {
+        FormulationKind::Original => "Original",
+        FormulationKind::Projected => "Projected",
+        FormulationKind::Substituted => "Substituted",
+        FormulationKind::Extended => "Index1",
+        FormulationKind::Forward => "Forward",
+    }
+}
+
+/// The types the code of model `model` defines, each with what it is: the parameter struct
+/// (`model` itself) and one per formulation (`<model>Original`, …), whether the model has
+/// that formulation or not (the stand-ins of a failed model define them all).
+pub(crate) fn generated_types(model: &str) -> Vec<(String, String)> {
+    let mut types = vec![(
+        model.to_owned(),
+        format!("the parameter struct of `{model}`"),
+    )];
+    types.extend(FormulationKind::ALL.into_iter().map(|kind| {
+        (
+            format!("{model}{}", formulation_type_suffix(kind)),
+            format!("the {} formulation of `{model}`", kind.as_str()),
+        )
+    }));
+    types
+}
+
 /// The associated constants every generated model type has: a `const` whose upper-case name
 /// is one of them would be defined twice.
 const GENERATED_CONSTANTS: [&str; 7] = [
@@ -38,9 +68,18 @@ const GENERATED_CONSTANTS: [&str; 7] = [
     "SOURCE",
 ];
 
+/// The columns `servo solve` writes next to the model's own names (DESIGN.md, the solve CSV:
+/// `t` first, the multipliers `lambda1`, … where there are geometric constraints, and these):
+/// a declared name of one of them would head a second column of that name, and the CSV
+/// readers (`servo simulate`, `--traj z=@run.csv`) refuse duplicate columns. `t` is reserved
+/// anyway (the time), the multipliers by `Lowerer::check_multiplier_names`.
+pub const SOLVE_COLUMNS: [&str; 3] = ["newton_iterations", "residual_norm", "condition_number"];
+
 impl Context<'_> {
     /// Declare `name`; false (and an error) if it is taken or reserved. A reserved name is
-    /// still entered, poisoned, so that its uses add no "unknown name" errors.
+    /// still entered, poisoned, so that its uses add no "unknown name" errors. A name of a
+    /// solve column ([`SOLVE_COLUMNS`]) is an error but declared as usual (true), so that the
+    /// rest of the model is checked as written.
     pub(super) fn declare(&mut self, name: &str, entity: Entity, span: Span) -> bool {
         if matches!(name, "pi" | "t") || FUNCTIONS.contains(&name) {
             self.error(
@@ -59,6 +98,12 @@ impl Context<'_> {
                 format!("duplicate name `{name}`: it is already declared in this model"),
             );
             return false;
+        }
+        if SOLVE_COLUMNS.contains(&name) {
+            self.error(
+                span,
+                format!("`{name}` is reserved (`servo solve` writes a column `{name}` next to the model's names): choose another name"),
+            );
         }
         self.scope.names.insert(name.to_owned(), (entity, span));
         true
@@ -150,7 +195,25 @@ impl Context<'_> {
                     self.declare(&name, Entity::Poisoned, b.name.span());
                     continue;
                 }
-                let value = constant(&mut self.cas, &b.value, &mut self.diags);
+                let mut value = constant(&mut self.cas, &b.value, &mut self.diags);
+                // Defined but not a real number (`sqrt(-4)`) or beyond f64 (`10^400`): the
+                // analysis, the tape and the generated `Default` need a finite value, as
+                // `--param` does (`Model::with_parameters`).
+                if let Some(v) = value
+                    && !self.cas.eval_constant(v).is_some_and(f64::is_finite)
+                {
+                    let printed = self.cas.print(v);
+                    let shown = if printed.len() <= 40 {
+                        format!(", `{printed}`,")
+                    } else {
+                        String::new()
+                    };
+                    self.error(
+                        b.name.span(),
+                        format!("the value of the parameter `{name}`{shown} is not a finite number (a parameter is a real number within the range of f64)"),
+                    );
+                    value = None;
+                }
                 let symbol = self.cas.symbol(&name);
                 if self.declare(&name, Entity::Parameter(symbol), b.name.span())
                     && let Some(value) = value
@@ -262,4 +325,33 @@ impl Context<'_> {
             }
         }
     }
+}
+
+/// The first model before `asts[i]` whose generated code would define a type that
+/// `asts[i]`'s also defines (`M`'s original formulation `MOriginal` and the model
+/// `MOriginal`): its index, and the message for `asts[i]`. Models of one name are reported
+/// as such by the caller.
+pub(crate) fn type_clash(asts: &[ModelAst], i: usize) -> Option<(usize, String)> {
+    let name = asts[i].name.to_string();
+    let ours = generated_types(&name);
+    asts[..i].iter().enumerate().find_map(|(j, other)| {
+        let other_name = other.name.to_string();
+        if other_name == name {
+            return None;
+        }
+        let theirs = generated_types(&other_name);
+        let (ty, mine) = ours
+            .iter()
+            .find(|(ty, _)| theirs.iter().any(|(t, _)| t == ty))?;
+        let (_, its) = theirs.iter().find(|(t, _)| t == ty)?;
+        let at = other.name.span().start();
+        Some((
+            j,
+            format!(
+                "model `{name}` and model `{other_name}` (line {}, column {}) would both define the type `{ty}` in the generated code: it is {mine} and {its}; rename one of the models",
+                at.line,
+                at.column + 1
+            ),
+        ))
+    })
 }
