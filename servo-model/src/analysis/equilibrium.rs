@@ -48,7 +48,7 @@ pub(crate) fn equilibrium(
     Err(first_error.unwrap_or_default())
 }
 
-/// The rest state with the outputs at `outputs` (one value each) that [`equilibrium`]
+/// The rest state with the outputs at `outputs` (one value each) that the analysis
 /// would take, by name (coordinates, first-order states, multipliers, inputs): where a
 /// solve starts, on the branch the analysis linearizes about (a pendulum hanging, not
 /// upright), whatever a generic Newton guess would meet first.
