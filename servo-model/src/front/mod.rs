@@ -88,6 +88,17 @@ pub fn lower_in_file(
         );
         return Err(diags);
     }
+    if m.inputs().is_empty() {
+        // Nothing to invert: P, the realization and the index would describe no input.
+        diags.push(
+            ast.name.span(),
+            format!(
+                "model `{}` declares no inputs (and so no outputs): the inverse model computes the inputs that make the outputs follow their references, so it needs at least one of each",
+                ast.name
+            ),
+        );
+        return Err(diags);
+    }
     Ok(m)
 }
 
