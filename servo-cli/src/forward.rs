@@ -251,6 +251,22 @@ pub fn simulate_table(
             }
         }
     }
+    // The first row starts the forward model: a state that is not a number would start it
+    // nowhere, and its first step would fail after a row of NaN was written.
+    let mut states = model.names(model.coordinates());
+    states.extend(model.names(model.velocities()));
+    states.extend(model.names(model.multipliers()));
+    states.extend(model.names(model.states()));
+    for name in &states {
+        if let Some(c) = csv.column(name)
+            && !csv.rows[0][c].is_finite()
+        {
+            return Err(format!(
+                "error: {shown}:2: the initial value `{name}` = {} is not finite (the first row is the forward model's initial state)",
+                csv.rows[0][c]
+            ));
+        }
+    }
     let inputs: Vec<Vec<f64>> = csv
         .rows
         .iter()

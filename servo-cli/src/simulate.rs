@@ -168,9 +168,11 @@ pub fn run(args: &Args) -> Result<(), String> {
     let _ = writeln!(out, "{}", header.join(","));
     let mut worst: f64 = 0.0;
     for (i, (t, w, z)) in sim.rows.iter().enumerate() {
-        let mut fields = vec![t.to_string()];
-        fields.extend(w.iter().map(|v| v.to_string()));
-        fields.extend(z.iter().map(|v| v.to_string()));
+        // The numbers of the solve CSV (docs/cli.md): `simulate` reads a solve's CSV and a
+        // solve reads samples from either, so both write them alike.
+        let mut fields = vec![crate::solve::number(*t)];
+        fields.extend(w.iter().map(|v| crate::solve::number(*v)));
+        fields.extend(z.iter().map(|v| crate::solve::number(*v)));
         let _ = writeln!(out, "{}", fields.join(","));
         // Compare with the input file's outputs when it has them (a solve's CSV has the
         // coordinates; the outputs are recomputed there too).

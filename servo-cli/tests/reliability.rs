@@ -222,6 +222,16 @@ fn simulate_rejects_bad_input_tables() {
             "in.csv:3: input `F` = NaN is not finite",
         ),
         ("t,F\n0,0\ninf,1\n", "t = inf is not finite"),
+        // The first row's states start the forward model (a NaN one wrote a NaN row, then
+        // failed at step 1).
+        (
+            "t,F,x1,der(x1)\n0,0,nan,0\n1,0,0,0\n",
+            "in.csv:2: the initial value `x1` = NaN is not finite",
+        ),
+        (
+            "t,F,der(s1)\n0,0,-inf\n1,0,0\n",
+            "in.csv:2: the initial value `der(s1)` = -inf is not finite",
+        ),
         ("t,F\n0,0\n0.1,abc\n", "abc"),
         ("", "t"),
     ];

@@ -241,6 +241,42 @@ fn verification_by_forward_simulation() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// `servo simulate` prints its numbers as the solve CSV does (docs/cli.md, "The CSV"): the
+/// shortest text that reads back, in exponent form below 1e-4 and from 1e15 on, not
+/// `0.00000000000024143146212717414` or a 301-digit integer.
+#[test]
+fn simulate_prints_numbers_as_the_solve_csv_does() {
+    let dir = scratch("simulate_numbers");
+    for (name, table) in [
+        ("tiny", "t,F,x\n0,1e-20,1e-20\n0.5,1e-20,0\n1,1e-20,0\n"),
+        ("huge", "t,F,x\n0,0,1e300\n0.5,0,0\n1,0,0\n"),
+    ] {
+        let input = dir.join(format!("{name}.csv"));
+        std::fs::write(&input, table).unwrap();
+        let (ok, out, err) = servo(&[
+            "simulate",
+            "docs/examples/oscillator.servo",
+            "--inputs",
+            input.to_str().unwrap(),
+        ]);
+        assert!(ok, "{name}: {err}");
+        let mut lines = out.lines();
+        assert_eq!(lines.next(), Some("t,x,der(x),z"), "{name}");
+        let mut seen = 0;
+        for line in lines {
+            for field in line.split(',') {
+                let v: f64 = field.parse().unwrap_or_else(|_| panic!("{name}: {field}"));
+                let exponent = v != 0.0 && !(1e-4..1e15).contains(&v.abs());
+                assert_eq!(field.contains('e'), exponent, "{name}: {field} in {line}");
+                assert!(field.len() <= 24, "{name}: {field}");
+                seen += usize::from(exponent);
+            }
+        }
+        assert!(seen > 0, "{name}: no number in exponent form in\n{out}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 /// `--condition`: κ₂ of the Newton matrix per step; the reduced forms are better conditioned
 /// than the original (seed Fig. 15).
 #[test]
