@@ -13,7 +13,9 @@
 //! - `-`: stdout.
 //!
 //! [`check_paths`] refuses, before any work, an output that is the same file as an input or
-//! as another output.
+//! as another output, and one that cannot be written (a directory, a path in a directory that
+//! does not exist or may not be written): a command then writes nothing rather than one
+//! output in full and an error for the next.
 
 use std::ffi::CString;
 use std::fs;
@@ -67,8 +69,9 @@ fn same_file(a: &Path, b: &Path) -> bool {
 }
 
 /// Refuse outputs that would overwrite an input or each other (`--out m.servo`,
-/// `--out x --plot x`), and more than one output on stdout. `inputs` and `outputs` pair each
-/// path with the option that named it. Special files (`/dev/null`) may be named twice.
+/// `--out x --plot x`), more than one output on stdout, and outputs that cannot be written
+/// ([`writable`]). `inputs` and `outputs` pair each path with the option that named it.
+/// Special files (`/dev/null`) may be named twice.
 pub fn check_paths(inputs: &[(&str, &Path)], outputs: &[(&str, &Path)]) -> Result<(), String> {
     for (i, (option, out)) in outputs.iter().enumerate() {
         if is_stdout(out) {
@@ -99,7 +102,96 @@ pub fn check_paths(inputs: &[(&str, &Path)], outputs: &[(&str, &Path)]) -> Resul
             ));
         }
     }
+    // Every output is checked before the first is written: `--out good.csv --plot
+    // nodir/x.svg` wrote good.csv in full, then failed.
+    for (option, out) in outputs.iter().filter(|(_, o)| !is_stdout(o)) {
+        writable(out).map_err(|why| {
+            format!(
+                "error: `{option} {}`: cannot write it: {why}, so nothing was done",
+                out.display()
+            )
+        })?;
+    }
     Ok(())
+}
+
+/// Whether `path` can be written as [`Stream::open`] writes it, checked before any work: not
+/// a directory; an existing file (a device, a FIFO, a file with other hard links) that may be
+/// written, or, for a file replaced by a temporary beside it and for a new file (through a
+/// dangling symbolic link: the file it names), a directory that exists and may be written.
+/// The reason when not.
+fn writable(path: &Path) -> Result<(), String> {
+    let shown = path.display();
+    match fs::metadata(path) {
+        Ok(m) if m.is_dir() => return Err(format!("{shown} is a directory")),
+        // Written in place.
+        Ok(m) if !m.is_file() || m.nlink() > 1 => {
+            return if access(path, libc::W_OK) {
+                Ok(())
+            } else {
+                Err(format!("{shown} may not be written"))
+            };
+        }
+        _ => {}
+    }
+    if path.as_os_str().as_bytes().ends_with(b"/") {
+        return Err(format!("{shown} names a directory (it ends in `/`)"));
+    }
+    if path.file_name().is_none() {
+        return Err(format!("`{shown}` names no file"));
+    }
+    // The file that is created or replaced: what the symbolic links lead to.
+    let target = match fs::canonicalize(path) {
+        Ok(p) => p,
+        Err(_) => {
+            let mut target = path.to_path_buf();
+            for _ in 0..40 {
+                match fs::symlink_metadata(&target) {
+                    Ok(m) if m.file_type().is_symlink() => {
+                        let Ok(link) = fs::read_link(&target) else {
+                            break;
+                        };
+                        target = match target.parent() {
+                            Some(parent) if link.is_relative() => parent.join(link),
+                            _ => link,
+                        };
+                    }
+                    _ => break,
+                }
+            }
+            target
+        }
+    };
+    let dir = target
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    match fs::metadata(dir) {
+        Ok(m) if m.is_dir() => {
+            if access(dir, libc::W_OK | libc::X_OK) {
+                Ok(())
+            } else {
+                Err(format!(
+                    "the directory {} may not be written",
+                    dir.display()
+                ))
+            }
+        }
+        Ok(_) => Err(format!("{} is not a directory", dir.display())),
+        Err(e) if e.kind() == ErrorKind::NotFound => {
+            Err(format!("the directory {} does not exist", dir.display()))
+        }
+        Err(e) => Err(format!("cannot reach the directory {}: {e}", dir.display())),
+    }
+}
+
+/// `access(2)`: whether the process may use `path` as `mode` says (`W_OK`, …).
+fn access(path: &Path, mode: libc::c_int) -> bool {
+    let Ok(c) = CString::new(path.as_os_str().as_bytes()) else {
+        return false;
+    };
+    // SAFETY: `c` is a NUL-terminated path that outlives the call.
+    unsafe { libc::access(c.as_ptr(), mode) == 0 }
 }
 
 /// The temporary file being written, for the signal handler (null when there is none).

@@ -205,6 +205,78 @@ fn no_output_overwrites_an_input_or_another_output() {
     assert!(!x.exists());
 }
 
+/// Every output path is checked before any work: `--out good.csv --plot nodir/x.svg` wrote
+/// good.csv in full, then failed with "cannot write nodir/x.svg".
+#[test]
+fn outputs_that_cannot_be_written_are_refused_before_any_work() {
+    let dir = scratch("unwritable");
+    let d = |name: &str| dir.join(name).to_str().unwrap().to_owned();
+    let (good, old) = (d("good.csv"), d("old.csv"));
+    std::fs::write(&old, "old").unwrap();
+    let file = d("file.csv");
+    std::fs::write(&file, "a file").unwrap();
+    std::fs::create_dir(d("sub")).unwrap();
+    std::os::unix::fs::symlink(d("missing/target.csv"), d("dangling.csv")).unwrap();
+    let inputs = d("in.csv");
+    std::fs::write(&inputs, "t,F\n0,0\n1,0\n").unwrap();
+    let nodir = d("nodir/x.svg");
+    let in_file = format!("{file}/x.svg");
+    let solve = |extra: &[&str]| -> Vec<String> {
+        let mut v: Vec<String> = ["solve", CAR, "--traj", TRAJ, "--dt", "0.01"]
+            .map(str::to_owned)
+            .to_vec();
+        v.extend(extra.iter().map(|s| (*s).to_owned()));
+        v
+    };
+    let owned = |args: &[&str]| -> Vec<String> { args.iter().map(|s| (*s).to_owned()).collect() };
+    for (args, expected) in [
+        (solve(&["--out", &good, "--plot", &nodir]), "does not exist"),
+        (solve(&["--out", &old, "--plot", &nodir]), "does not exist"),
+        (solve(&["--plot", &nodir]), "does not exist"),
+        (solve(&["--out", &d("sub")]), "is a directory"),
+        (
+            solve(&["--out", &good, "--plot", &in_file]),
+            "is not a directory",
+        ),
+        (
+            solve(&["--out", &good, "--plot", &d("nodir/")]),
+            "names a directory",
+        ),
+        (
+            solve(&["--out", &d("dangling.csv")]),
+            "missing does not exist",
+        ),
+        (
+            owned(&[
+                "simulate", CAR, "--inputs", &inputs, "--out", &good, "--plot", &nodir,
+            ]),
+            "does not exist",
+        ),
+        (
+            owned(&["codegen", CAR, "-o", &d("nodir/x.rs")]),
+            "does not exist",
+        ),
+    ] {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let (status, stdout, err) = servo_status(&args);
+        assert_eq!(status, Some(1), "{args:?}: {err}");
+        assert!(err.starts_with("error: `"), "{args:?}: {err}");
+        assert!(err.contains(expected), "{args:?}: {err}");
+        assert!(err.contains("nothing was done"), "{args:?}: {err}");
+        // Nothing computed, nothing written: no result on stdout, no CSV, the old file kept.
+        assert!(!err.contains("steps of"), "{args:?}: {err}");
+        assert!(stdout.is_empty(), "{args:?}: {stdout}");
+        assert!(!Path::new(&good).exists(), "{args:?}");
+        assert_eq!(std::fs::read_to_string(&old).unwrap(), "old", "{args:?}");
+    }
+    let left: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tmp"))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+}
+
 #[test]
 fn outputs_keep_links_modes_and_special_files() {
     let dir = scratch("special_outputs");

@@ -156,8 +156,8 @@ fn unwritable_outputs_are_reported_by_path() {
         err.contains("cannot write") && err.contains("no/such/dir/run.csv"),
         "{err}"
     );
-    // A directory where the file should go: the temporary is written, the rename fails,
-    // and the temporary is removed again.
+    // A directory where the file should go: refused before anything is written, so no
+    // temporary is left either.
     let target = dir.join("taken");
     std::fs::create_dir_all(target.join("inside")).unwrap();
     let (ok, _, err) = servo(&[
@@ -173,7 +173,7 @@ fn unwritable_outputs_are_reported_by_path() {
     assert!(!ok);
     assert!(err.contains("cannot write"), "{err}");
     assert_eq!(entries(&dir), ["taken"], "a temporary was left behind");
-    // The CSV is complete when only the plot cannot be written.
+    // Nothing is written when only the plot cannot be: every output is checked first.
     let csv = dir.join("run.csv");
     let (ok, _, err) = servo(&[
         "solve",
@@ -192,8 +192,8 @@ fn unwritable_outputs_are_reported_by_path() {
         err.contains("cannot write") && err.contains("run.svg"),
         "{err}"
     );
-    let text = std::fs::read_to_string(&csv).unwrap();
-    assert_eq!(text.lines().count(), 1002, "header and t = 0 … 10");
+    assert!(err.contains("nothing was done"), "{err}");
+    assert!(!csv.exists(), "{err}");
     for cmd in [
         vec!["analyze", "nofile.servo"],
         vec!["codegen", "nofile.servo"],
