@@ -139,10 +139,19 @@ pub fn parse_consts(consts: &[String]) -> Result<HashMap<String, i64>, String> {
         let (k, v) = c.split_once('=').ok_or_else(|| {
             format!("error: `--const {c}`: expected NAME=INTEGER, e.g. `--const f=4`")
         })?;
-        let v: i64 = v
-            .trim()
-            .parse()
-            .map_err(|_| format!("error: `--const {c}`: `{v}` is not an integer"))?;
+        let v: i64 = v.trim().parse().map_err(|e: std::num::ParseIntError| {
+            use std::num::IntErrorKind;
+            let sizes = format!("sizes must lie in 0..={}", servo_model::front::MAX_SIZE);
+            match e.kind() {
+                IntErrorKind::PosOverflow => {
+                    format!("error: `--const {c}`: `{}` is too large: {sizes}", v.trim())
+                }
+                IntErrorKind::NegOverflow => {
+                    format!("error: `--const {c}`: `{}` is too small: {sizes}", v.trim())
+                }
+                _ => format!("error: `--const {c}`: `{v}` is not an integer"),
+            }
+        })?;
         if sizes.insert(k.trim().to_owned(), v).is_some() {
             return Err(format!(
                 "error: `--const {c}`: the size `{}` is given twice",

@@ -64,10 +64,13 @@ pub fn motion_scales(columns: &[Vec<f64>]) -> Vec<f64> {
 }
 
 /// `t` for a message: up to 10 decimals, trailing zeros dropped (`0.30000000000000004` is
-/// `0.3`).
+/// `0.3`); from 1e15 on in exponent form (`1e300`, not 301 digits).
 pub fn time(t: f64) -> String {
     if !t.is_finite() {
         return format!("{t}");
+    }
+    if t.abs() >= 1e15 {
+        return format!("{t:e}");
     }
     let s = format!("{t:.10}");
     let s = s.trim_end_matches('0').trim_end_matches('.');
@@ -411,6 +414,9 @@ mod tests {
         assert_eq!(time(2.0), "2");
         assert_eq!(time(-0.0), "0");
         assert_eq!(time(1.25), "1.25");
+        assert_eq!(time(1e300), "1e300");
+        assert_eq!(time(-2.5e15), "-2.5e15");
+        assert_eq!(time(123456789012345.0), "123456789012345");
     }
 
     #[test]

@@ -238,8 +238,8 @@ pub fn simulate_table(
         if i > 0 && r[tcol] <= times[i - 1] {
             return Err(format!(
                 "error: {shown}:{line}: t = {} does not increase (the row before has t = {})",
-                r[tcol],
-                times[i - 1]
+                crate::solve::number(r[tcol]),
+                crate::solve::number(times[i - 1])
             ));
         }
         for (c, u) in icols.iter().zip(model.names(model.inputs())) {

@@ -8,6 +8,7 @@
 use servo_runtime::{StateVariableFilter, Trajectory};
 
 use crate::simulate::Csv;
+use crate::solve::number;
 
 /// How far a sample interval may differ from the mean interval (relative): the exact
 /// discretization is for one fixed interval, so the samples must be equally spaced up to
@@ -73,8 +74,10 @@ impl SampledReference {
         for (i, (t, v)) in times.iter().zip(&values).enumerate() {
             if !t.is_finite() || !v.is_finite() {
                 return Err(format!(
-                    "{path}: sample {} (t = {t}, {name} = {v}) is not finite",
-                    i + 1
+                    "{path}: sample {} (t = {}, {name} = {}) is not finite",
+                    i + 1,
+                    number(*t),
+                    number(*v)
                 ));
             }
         }
@@ -84,8 +87,8 @@ impl SampledReference {
                 return Err(format!(
                     "{path}: the times must increase, but sample {} is at t = {} after t = {}",
                     i + 1,
-                    times[i],
-                    times[i - 1]
+                    number(times[i]),
+                    number(times[i - 1])
                 ));
             }
         }
@@ -94,9 +97,11 @@ impl SampledReference {
             let gap = times[i] - times[i - 1];
             if (gap - interval).abs() > SPACING_TOLERANCE * interval {
                 return Err(format!(
-                    "{path}: the samples must be equally spaced (the filter is discretized for one interval), but samples {} and {} are {gap} apart, the mean interval {interval}",
+                    "{path}: the samples must be equally spaced (the filter is discretized for one interval), but samples {} and {} are {} apart, the mean interval {}",
                     i,
-                    i + 1
+                    i + 1,
+                    number(gap),
+                    number(interval)
                 ));
             }
         }

@@ -117,8 +117,19 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             args.method
         )
     })?;
-    if !(args.dt > 0.0 && args.dt.is_finite()) {
-        return Err(format!("error: `--dt {}`: the step size must be positive", args.dt).into());
+    if !args.dt.is_finite() {
+        return Err(format!(
+            "error: `--dt {}`: the step size must be finite",
+            number(args.dt)
+        )
+        .into());
+    }
+    if args.dt <= 0.0 {
+        return Err(format!(
+            "error: `--dt {}`: the step size must be positive",
+            number(args.dt)
+        )
+        .into());
     }
     if args.newton_max_iter == 0 {
         return Err(
@@ -138,7 +149,8 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     ] {
         if !(value > 0.0 && value.is_finite()) {
             return Err(format!(
-                "error: `{option} {value}`: {what} must be a positive finite number"
+                "error: `{option} {}`: {what} must be a positive finite number",
+                number(value)
             )
             .into());
         }
@@ -147,7 +159,8 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         && !(tau > 0.0 && tau.is_finite())
     {
         return Err(format!(
-            "error: `--filter-tau {tau}`: the filter's time constant must be a positive finite number"
+            "error: `--filter-tau {}`: the filter's time constant must be a positive finite number",
+            number(tau)
         )
         .into());
     }
@@ -202,10 +215,19 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         }
     };
     if !t_end.is_finite() {
-        return Err(format!("error: `--t-end {t_end}`: the end time must be finite").into());
+        return Err(format!(
+            "error: `--t-end {}`: the end time must be finite",
+            number(t_end)
+        )
+        .into());
     }
     if t_end <= t0 {
-        return Err(format!("error: `--t-end {t_end}` is not after the start time {t0}").into());
+        return Err(format!(
+            "error: `--t-end {}` is not after the start time {}",
+            number(t_end),
+            number(t0)
+        )
+        .into());
     }
     for (spec, p) in specs.iter().zip(&probes) {
         if let Some((_, last)) = p.samples_span()
@@ -224,7 +246,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     if ratio > MAX_STEPS as f64 {
         return Err(format!(
             "error: `--dt {}` from t = {} to {} is {ratio:.3e} steps, above the limit of {MAX_STEPS} (every row is kept for the checks): take a larger step or a shorter run",
-            args.dt,
+            number(args.dt),
             time(t0),
             time(t_end)
         )
@@ -233,16 +255,21 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let (steps, on_grid) = grid_steps(t0, t_end, args.dt);
     if steps == 0 {
         return Err(format!(
-            "error: `--dt {}` is longer than the run from t = {t0} to {t_end}: not one step fits",
-            args.dt
+            "error: `--dt {}` is longer than the run from t = {} to {}: not one step fits",
+            number(args.dt),
+            number(t0),
+            number(t_end)
         )
         .into());
     }
     if !on_grid {
         eprintln!(
-            "warning: dt = {} does not divide the run from t = {t0} to {t_end}: it ends at t = {}, the last step before {t_end}",
-            args.dt,
-            time(t0 + steps as f64 * args.dt)
+            "warning: dt = {} does not divide the run from t = {} to {}: it ends at t = {}, the last step before {}",
+            number(args.dt),
+            number(t0),
+            number(t_end),
+            time(t0 + steps as f64 * args.dt),
+            number(t_end)
         );
     }
     // One analysis at these parameters: the zero dynamics (refuse unstable ones before
@@ -468,7 +495,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         model.name(),
         kind.as_str(),
         args.method,
-        args.dt,
+        number(args.dt),
         largest_constraint(&constraints),
         match (&compiled.dummy_derivatives, switches_said) {
             (None, _) => String::new(),

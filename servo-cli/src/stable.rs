@@ -10,7 +10,7 @@ use crate::Failure;
 use crate::checks::{ConstraintMonitor, time};
 use crate::reference::{self, Reference};
 use crate::solve::{
-    Args, RowWriter, Table, check_finite, check_written, conclude, largest_constraint,
+    Args, RowWriter, Table, check_finite, check_written, conclude, largest_constraint, number,
 };
 
 /// The most numbers the window's Newton matrix may hold (800 MB).
@@ -80,17 +80,19 @@ fn side(
     };
     if !(t >= 0.0 && t.is_finite()) {
         return Err(format!(
-            "error: `{option} {t}`: the window's length must be a finite number ≥ 0"
+            "error: `{option} {}`: the window's length must be a finite number ≥ 0",
+            number(t)
         ));
     }
     if let Some(z) = slowest {
         let tail = (-z[0].abs() * t).exp();
         if tail > tolerance {
             return Err(format!(
-                "error: `{option} {t}` is too short for the {kind} zero {}: the inverse {} e^(−{:.6}·{t}) = {tail:.3e} of its motion away from rest there, above the checks' tolerance {tolerance:e} (a plant at rest cannot follow it); the default {default:.6} makes that {TAIL:e}",
+                "error: `{option} {shown}` is too short for the {kind} zero {}: the inverse {} e^(−{:.6}·{shown}) = {tail:.3e} of its motion away from rest there, above the checks' tolerance {tolerance:e} (a plant at rest cannot follow it); the default {default:.6} makes that {TAIL:e}",
                 report::format_zeros(&[z]),
                 if kind == "unstable" { "starts" } else { "ends" },
-                z[0].abs()
+                z[0].abs(),
+                shown = number(t)
             ));
         }
     }
@@ -149,14 +151,20 @@ pub fn solve(
     let (motion, on_grid) = crate::solve::grid_steps(t0, t_end, dt);
     if !on_grid {
         eprintln!(
-            "warning: dt = {dt} does not divide the run from t = {t0} to {t_end}: the motion's part ends at t = {}",
+            "warning: dt = {} does not divide the run from t = {} to {}: the motion's part ends at t = {}",
+            number(dt),
+            number(t0),
+            number(t_end),
             time(t0 + motion as f64 * dt)
         );
     }
     let total = before + motion as f64 + after;
     if !(total.is_finite() && total <= crate::solve::MAX_STEPS as f64) {
         return Err(format!(
-            "error: the window of {total:.3e} steps (pre-actuation {pre}, post-actuation {post}, dt = {dt}) is above the limit of {} steps: take a larger step or a shorter window",
+            "error: the window of {total:.3e} steps (pre-actuation {}, post-actuation {}, dt = {}) is above the limit of {} steps: take a larger step or a shorter window",
+            number(pre),
+            number(post),
+            number(dt),
             crate::solve::MAX_STEPS
         )
         .into());

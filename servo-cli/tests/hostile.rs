@@ -521,6 +521,95 @@ fn options_are_validated_where_they_are_parsed() {
     }
 }
 
+/// Numbers in messages are short, as written or in exponent form: `--dt 1e-300` printed a
+/// 300-digit decimal, `--t-end 1e300` a 301-digit integer; `--dt inf` was "not positive",
+/// a size beyond i64 "not an integer".
+#[test]
+fn numbers_in_messages_are_short_and_say_what_is_wrong() {
+    let dir = scratch("short_numbers");
+    let samples = dir.join("huge.csv");
+    std::fs::write(&samples, "t,z\n0,0\n1e300,1\n5e300,1\n").unwrap();
+    let at = format!("z=@{}", samples.to_str().unwrap());
+    let s = |extra: &[&'static str]| -> Vec<String> {
+        let mut v: Vec<String> = ["solve", CAR, "--traj", TRAJ].map(str::to_owned).to_vec();
+        v.extend(extra.iter().map(|x| (*x).to_owned()));
+        v
+    };
+    for (args, expected) in [
+        (
+            s(&["--dt", "1e-300"]),
+            "`--dt 1e-300` from t = 0 to 2 is 2.000e300 steps",
+        ),
+        (
+            s(&["--dt", "0.01", "--t-end", "1e300"]),
+            "`--dt 0.01` from t = 0 to 1e300 is 1.000e302 steps",
+        ),
+        (
+            s(&["--dt", "1e-5", "--t-end", "1e-300"]),
+            "`--dt 1e-5` is longer than the run from t = 0 to 1e-300",
+        ),
+        (
+            s(&["--dt", "inf"]),
+            "`--dt inf`: the step size must be finite",
+        ),
+        (
+            s(&["--dt", "nan"]),
+            "`--dt NaN`: the step size must be finite",
+        ),
+        (
+            s(&["--dt=-1e-300"]),
+            "`--dt -1e-300`: the step size must be positive",
+        ),
+        (
+            s(&["--dt", "0.01", "--newton-tol", "1e-400"]),
+            "`--newton-tol 0`: the Newton tolerance must be a positive finite number",
+        ),
+        (
+            s(&["--dt", "0.01", "--filter-tau=-1e-300"]),
+            "`--filter-tau -1e-300`: the filter's time constant must be",
+        ),
+        (
+            vec![
+                "solve".into(),
+                CAR.into(),
+                "--traj".into(),
+                at,
+                "--dt".into(),
+                "0.1".into(),
+            ],
+            "samples 1 and 2 are 1e300 apart, the mean interval 2.5e300",
+        ),
+        (
+            [
+                "analyze",
+                "models/chain.servo",
+                "--const",
+                "f=99999999999999999999",
+            ]
+            .map(str::to_owned)
+            .to_vec(),
+            "`--const f=99999999999999999999`: `99999999999999999999` is too large: sizes must lie in 0..=10000",
+        ),
+        (
+            [
+                "analyze",
+                "models/chain.servo",
+                "--const",
+                "f=-99999999999999999999",
+            ]
+            .map(str::to_owned)
+            .to_vec(),
+            "is too small: sizes must lie in 0..=10000",
+        ),
+    ] {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let (status, _, err) = servo_status(&args);
+        assert_eq!(status, Some(1), "{args:?}: {err}");
+        assert!(err.contains(expected), "{args:?}: {err}");
+        assert!(err.len() < 400, "{args:?}: {} bytes: {err}", err.len());
+    }
+}
+
 /// CSV inputs as spreadsheets write them (a byte-order mark, quoted names) are read; a
 /// column named twice is refused.
 #[test]

@@ -91,7 +91,10 @@ fn bad_input_fails_clearly_and_leaves_the_outputs_alone() {
         ),
         (vec![CAR, "--traj", TRAJ, "--dt=0"], "must be positive"),
         (vec![CAR, "--traj", TRAJ, "--dt=-0.01"], "must be positive"),
-        (vec![CAR, "--traj", TRAJ, "--dt=nan"], "must be positive"),
+        (
+            vec![CAR, "--traj", TRAJ, "--dt=nan"],
+            "`--dt NaN`: the step size must be finite",
+        ),
         (
             vec![CAR, "--traj", TRAJ, "--t-end=-1"],
             "not after the start time",
