@@ -947,8 +947,11 @@ impl<'a> Lowerer<'a> {
             return;
         };
         if self.cx.scope.coordinates.is_empty() {
-            self.cx
-                .error(*keyword, "`constraints` needs `coordinates { ... }`");
+            // Unless the coordinates failed to declare (reported there).
+            if !self.cx.scope.poisoned_coordinates {
+                self.cx
+                    .error(*keyword, "`constraints` needs `coordinates { ... }`");
+            }
             return;
         }
         for c in cs {

@@ -267,6 +267,9 @@ impl Context<'_> {
                 },
                 d.name.span(),
             ) {
+                // A duplicate or reserved name (already reported): the variable is missing
+                // from its section, so the sizes that count it are not checked either.
+                self.mark_poisoned(class);
                 continue;
             }
             for s in symbols {
@@ -317,12 +320,18 @@ impl Context<'_> {
 
     /// A variable whose declaration failed: known, silent on use.
     fn poison(&mut self, name: &str, span: Span, class: Class) {
-        if self.declare(name, Entity::Poisoned, span) {
-            match class {
-                Class::Coordinate => self.scope.poisoned_coordinates = true,
-                Class::Input => self.scope.poisoned_inputs = true,
-                _ => {}
-            }
+        self.declare(name, Entity::Poisoned, span);
+        self.mark_poisoned(class);
+    }
+
+    /// A declaration of `class` failed, so the variables of that class are not all known:
+    /// the checks that count them (the shapes of `mass_matrix`, `forces`, `input_matrix`,
+    /// as many outputs as inputs) would only repeat the one mistake.
+    fn mark_poisoned(&mut self, class: Class) {
+        match class {
+            Class::Coordinate => self.scope.poisoned_coordinates = true,
+            Class::Input => self.scope.poisoned_inputs = true,
+            _ => {}
         }
     }
 }
