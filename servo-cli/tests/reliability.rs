@@ -36,8 +36,16 @@ fn bad_input_fails_clearly_and_leaves_the_outputs_alone() {
     std::fs::write(&binary, [0xff, 0xfe, 0x00, 0x9f]).unwrap();
     let broken = dir.join("broken.servo");
     std::fs::write(&broken, "model M { coordinates { x } inputs { F }\n").unwrap();
+    // Functions with a restricted domain of parameters, defined at the defaults.
+    let domain = dir.join("domain.servo");
+    std::fs::write(
+        &domain,
+        "model D { parameters { a = 2, b = 4 } coordinates { x } inputs { F } mass_matrix { [1] } forces { -ln(a - 1)*x - sqrt(b)*der(x) } input_matrix { [1] } outputs { z = x } }\n",
+    )
+    .unwrap();
     let (o, p) = (out.to_str().unwrap(), plot.to_str().unwrap());
     let (bin, brk) = (binary.to_str().unwrap(), broken.to_str().unwrap());
+    let dom = domain.to_str().unwrap();
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (
             vec!["nofile.servo", "--traj", TRAJ],
@@ -69,6 +77,15 @@ fn bad_input_fails_clearly_and_leaves_the_outputs_alone() {
             // `der(Fa) = (u - Fa) / tau`: a value that makes a divisor of the model zero.
             vec![LAGGED, "--traj", TRAJ, "--param", "tau=0"],
             "`--param tau=0`: division by zero: the model's divisor `tau` is 0 at the parameter values (tau = 0)",
+        ),
+        (
+            // A value that puts a function's argument outside its domain (`ln(a - 1)`).
+            vec![dom, "--traj", TRAJ, "--param", "a=1"],
+            "`--param a=1`: `ln` outside its domain: the model's argument `a - 1` is 0 at the parameter values (a = 1), and `ln` takes positive arguments only",
+        ),
+        (
+            vec![dom, "--traj", TRAJ, "--param", "a=3", "--param", "b=-4"],
+            "`--param b=-4`: `sqrt` outside its domain: the model's argument `b` is -4 at the parameter values (b = -4)",
         ),
         (vec![CAR], "no trajectory for the output `z`"),
         (
@@ -131,7 +148,7 @@ fn bad_input_fails_clearly_and_leaves_the_outputs_alone() {
         assert!(!plot.exists(), "{full:?} created the plot");
         assert_eq!(
             entries(&dir),
-            ["binary.servo", "broken.servo", "run.csv"],
+            ["binary.servo", "broken.servo", "domain.servo", "run.csv"],
             "{full:?} left files behind"
         );
     }

@@ -13,7 +13,8 @@
 //! n×n and does not depend on v or u; `q` has n entries and no inputs; `B` is n×m and
 //! depends on y only; `f` is affine in u; outputs depend on y and w only; as many outputs as
 //! inputs; every expression is defined (no division by a constant zero, nor by a divisor that
-//! is zero at the parameter values); every parameter has a finite value.
+//! is zero at the parameter values, nor a call of `ln`, `sqrt` or `tan` outside its domain
+//! there); every parameter has a finite value.
 //!
 //! A `Model` is never mutated once built: its fields are private, and a stage that needs to
 //! derive new expressions works on its own copy of the arena ([`Model::cas`] cloned). Other
@@ -80,6 +81,90 @@ pub struct Model {
     /// The divisors written in the model that involve parameters: none is zero at the
     /// parameter values.
     divisors: Vec<ExprId>,
+    /// The calls of `ln`, `sqrt` and `tan` written in the model whose arguments involve
+    /// parameters: none is outside its function's domain at the parameter values.
+    restricted_calls: Vec<RestrictedCall>,
+}
+
+/// A call of a function that is not defined for every real argument (`ln`, `sqrt`, `tan`),
+/// as written in the model.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
+pub(crate) struct RestrictedCall {
+    /// The call as built (`ln(a - 1)`, in the CAS's canonical form).
+    pub(crate) call: ExprId,
+    /// The argument as written (`a - 1`).
+    pub(crate) argument: ExprId,
+    /// The function's DSL name.
+    pub(crate) function: &'static str,
+    /// Its domain, as the message says it ("takes positive arguments only").
+    pub(crate) domain: &'static str,
+}
+
+impl RestrictedCall {
+    /// Where the call has no real value at the values of `parameters` (its argument is
+    /// outside the domain: `ln(a - 1)` at `a = 1`), the message, `whose` naming the argument
+    /// ("the argument", "the model's argument"), and the parameters it involves. A call that
+    /// still reads variables there is outside only where it is undefined whatever they are
+    /// (`ln(a*x)` at `a = 0`).
+    pub(crate) fn outside_domain(
+        &self,
+        cas: &mut Cas,
+        parameters: &[Parameter],
+        whose: &str,
+    ) -> Option<(String, Vec<String>)> {
+        let free = cas.free_symbols(self.argument);
+        let involved: Vec<&Parameter> = parameters
+            .iter()
+            .filter(|p| free.contains(&p.symbol))
+            .collect();
+        let values: HashMap<Symbol, ExprId> =
+            involved.iter().map(|p| (p.symbol, p.value)).collect();
+        let at = cas.substitute(self.call, &values);
+        let real = !cas.is_undefined(at)
+            && (!cas.free_symbols(at).is_empty()
+                || cas.eval_constant(at).is_some_and(f64::is_finite));
+        if real {
+            return None;
+        }
+        let written = cas.print(self.argument);
+        let argument = cas.substitute(self.argument, &values);
+        let printed = cas.print(argument);
+        let approximate = cas
+            .eval_constant(argument)
+            .filter(|v| v.is_finite() && cas.as_number(argument).is_none())
+            .map(approximately);
+        let is = match approximate {
+            Some(v) if printed == written => format!(" is about {v}"),
+            Some(v) => format!(" is {printed} (about {v})"),
+            None => format!(" is {printed}"),
+        };
+        let at = if involved.is_empty() {
+            String::new()
+        } else {
+            let list: Vec<String> = involved
+                .iter()
+                .map(|p| format!("{} = {}", p.name, cas.print(p.value)))
+                .collect();
+            format!(" at the parameter values ({})", list.join(", "))
+        };
+        let f = self.function;
+        Some((
+            format!(
+                "`{f}` outside its domain: {whose} `{written}`{is}{at}, and `{f}` {}",
+                self.domain
+            ),
+            involved.iter().map(|p| p.name.clone()).collect(),
+        ))
+    }
+}
+
+/// `v` in six significant digits, for a message.
+fn approximately(v: f64) -> String {
+    if v != 0.0 && !(1e-3..1e6).contains(&v.abs()) {
+        return format!("{v:.5e}");
+    }
+    let s = format!("{v:.6}");
+    s.trim_end_matches('0').trim_end_matches('.').to_owned()
 }
 
 /// The pieces of a [`Model`], as the front end builds them (nothing else constructs one).
@@ -104,6 +189,7 @@ pub(crate) struct ModelParts {
     pub(crate) constraints: Vec<ExprId>,
     pub(crate) dynamics: Vec<ExprId>,
     pub(crate) divisors: Vec<ExprId>,
+    pub(crate) restricted_calls: Vec<RestrictedCall>,
 }
 
 /// Why [`Model::with_parameters`] refused a value.
@@ -119,7 +205,7 @@ pub enum ParameterError {
     /// The same parameter was given twice.
     Duplicate(String),
     /// The value is not a finite constant expression, or a divisor of the model is zero
-    /// at it.
+    /// at it, or a function of the model is called outside its domain there.
     Value {
         /// The parameter.
         name: String,
@@ -173,6 +259,7 @@ impl Model {
             constraints: parts.constraints,
             dynamics: parts.dynamics,
             divisors: parts.divisors,
+            restricted_calls: parts.restricted_calls,
         }
     }
 
@@ -301,8 +388,9 @@ impl Model {
 
     /// The same model taken at other parameter values: `(name, exact constant expression)`
     /// pairs such as `("alpha", "pi/4")`; the others keep their values. Every value must be a
-    /// finite constant (numbers, `pi`, arithmetic, the functions), and no divisor written in
-    /// the model may be zero at the new values.
+    /// finite constant (numbers, `pi`, arithmetic, the functions), no divisor written in the
+    /// model may be zero at the new values, and no `ln`, `sqrt` or `tan` written in it may be
+    /// called outside its domain there.
     pub fn with_parameters(&self, values: &[(&str, &str)]) -> Result<Model, ParameterError> {
         let mut m = self.clone();
         let mut given: Vec<&str> = Vec::new();
@@ -366,6 +454,22 @@ impl Model {
                     at.join(", ")
                 ),
             });
+        }
+        // Nor may a function written in the model be called outside its domain there.
+        for c in m.restricted_calls.clone() {
+            let Some((message, involved)) =
+                c.outside_domain(&mut m.cas, &m.parameters, "the model's argument")
+            else {
+                continue;
+            };
+            // At the defaults the call is defined, so a parameter given here is in it.
+            let name = involved
+                .iter()
+                .find(|p| given.contains(&p.as_str()))
+                .or(involved.first())
+                .cloned()
+                .unwrap_or_default();
+            return Err(ParameterError::Value { name, message });
         }
         Ok(m)
     }

@@ -44,6 +44,22 @@ pub(crate) fn function(name: &str) -> Option<Elementary> {
     ELEMENTARY.iter().find(|(n, _)| *n == name).map(|(_, f)| *f)
 }
 
+/// The functions of [`ELEMENTARY`] that are not defined for every real argument, with their
+/// domain as messages say it: a call whose argument is outside is an error where the
+/// compiler can evaluate it (its argument is a constant or reads parameters only, or the
+/// call is undefined whatever the variables are, as `ln(a*x)` at `a = 0`).
+const RESTRICTED: [(&str, &str); 3] = [
+    ("tan", "is undefined where cos is 0"),
+    ("ln", "takes positive arguments only"),
+    ("sqrt", "takes non-negative arguments only"),
+];
+
+/// The function `name` and its domain, where that is not every real number (`ln`: "takes
+/// positive arguments only"); `None` for the others.
+pub(crate) fn restricted_domain(name: &str) -> Option<(&'static str, &'static str)> {
+    RESTRICTED.iter().find(|(n, _)| *n == name).copied()
+}
+
 /// "sin, cos, tan, exp, ln, sqrt, abs, der and sum", for messages.
 pub(crate) fn function_list() -> String {
     let (last, rest) = FUNCTIONS.split_last().unwrap_or((&"", &[]));

@@ -15,14 +15,14 @@ use proc_macro2::Span;
 use servo_cas::{Cas, ExprId, Matrix, Rational, Symbol};
 
 use super::ast::*;
-use super::constant::{FUNCTIONS, apply, binary, function, function_list};
+use super::constant::{FUNCTIONS, apply, binary, function, function_list, restricted_domain};
 use super::context::{Class, Context, Entity};
 use super::lets::{LetState, Lets};
 use super::limits::{LOWERING_WORK_LIMIT, MAX_EXPONENT, MAX_SIZE, MAX_SUM_TERMS};
 use super::parser::closest;
 use super::validate::{self, Allowed};
 use crate::mechanics::{self, Lagrangian};
-use crate::model::{Form, Model, ModelParts, Output};
+use crate::model::{Form, Model, ModelParts, Output, RestrictedCall};
 
 /// "1 entry", "2 entries".
 fn count(n: usize, one: &str, many: &str) -> String {
@@ -47,6 +47,8 @@ pub(super) struct Lowerer<'a> {
     dynamics: Vec<ExprId>,
     /// The divisors written in the model that involve parameters.
     divisors: BTreeSet<ExprId>,
+    /// The calls of functions with a restricted domain whose arguments involve parameters.
+    restricted_calls: BTreeSet<RestrictedCall>,
 }
 
 impl<'a> Lowerer<'a> {
@@ -67,6 +69,7 @@ impl<'a> Lowerer<'a> {
             constraints: Vec::new(),
             dynamics: Vec::new(),
             divisors: BTreeSet::new(),
+            restricted_calls: BTreeSet::new(),
         }
     }
 
@@ -172,6 +175,9 @@ impl<'a> Lowerer<'a> {
             constraints: std::mem::take(&mut self.constraints),
             dynamics: std::mem::take(&mut self.dynamics),
             divisors: std::mem::take(&mut self.divisors).into_iter().collect(),
+            restricted_calls: std::mem::take(&mut self.restricted_calls)
+                .into_iter()
+                .collect(),
             cas: {
                 // The later stages get the default budget each.
                 self.cx.cas.set_work_limit(servo_cas::DEFAULT_WORK_LIMIT);
@@ -516,7 +522,40 @@ impl<'a> Lowerer<'a> {
             return None;
         };
         let x = self.expr(&args[0], env)?;
-        Some(apply(&mut self.cx.cas, f, x))
+        let v = apply(&mut self.cx.cas, f, x);
+        if let Some((function, domain)) = restricted_domain(&name)
+            && !self.cx.cas.is_undefined(v)
+            && let Some(message) = self.outside_domain(RestrictedCall {
+                call: v,
+                argument: x,
+                function,
+                domain,
+            })
+        {
+            self.cx.error(span, message);
+            return None;
+        }
+        Some(v)
+    }
+
+    /// A call of a function with a restricted domain whose argument involves parameters is
+    /// recorded (`Model::with_parameters` checks it at other values); where its argument is
+    /// outside the domain at the parameters' values (`ln(a - 1)` with `a = 1`), or is a
+    /// constant outside it (`ln(cos(2))`), the message saying so, as for a divisor that is
+    /// zero there ([`Self::divisor_vanishes`]).
+    fn outside_domain(&mut self, call: RestrictedCall) -> Option<String> {
+        let free = self.cx.cas.free_symbols(call.argument);
+        let reads_parameters = self.cx.parameters.iter().any(|p| free.contains(&p.symbol));
+        if !reads_parameters && !free.is_empty() {
+            return None;
+        }
+        let outside = call
+            .outside_domain(&mut self.cx.cas, &self.cx.parameters, "the argument")
+            .map(|(message, _)| message);
+        if reads_parameters {
+            self.restricted_calls.insert(call);
+        }
+        outside
     }
 
     /// `der(arg)`: the velocity of a coordinate, or the total time derivative
