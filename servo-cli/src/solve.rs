@@ -648,7 +648,8 @@ pub(crate) fn z_d_positions(orders: &[usize]) -> Vec<usize> {
 
 /// How far above the Newton tolerance an accepted step's residual max |F_i| may be before
 /// the solve's check fails (the solves of `models/` stay below 1e-9 at the default 1e-10,
-/// a garbage one of the 10-mass chain's index-21 form reached 3e9).
+/// a garbage one of the 10-mass chain's index-21 form reached 2e9). docs/cli.md ("The
+/// summary and the checks") documents it with the other checks.
 const NEWTON_RESIDUAL_FACTOR: f64 = 1e6;
 
 /// The most steps a solve takes (rows, and stable inversion's window): every row is kept
@@ -1220,4 +1221,27 @@ fn plot_solution(
         },
     ];
     crate::plot::write_svg(path, &format!("{}: inverse model", model.name()), &panels)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::NEWTON_RESIDUAL_FACTOR;
+
+    /// The Newton residual check is one of the checks docs/cli.md lists (exit status 3), with
+    /// the factor the code uses.
+    #[test]
+    fn the_newton_residual_check_is_documented_with_the_checks() {
+        let doc = include_str!("../../docs/cli.md");
+        let start = doc
+            .find("### The summary and the checks")
+            .expect("the section");
+        let section = &doc[start..];
+        let section = &section[..section[4..].find("\n### ").map_or(section.len(), |e| e + 4)];
+        assert!(
+            section.contains("**The Newton residual check**"),
+            "{section}"
+        );
+        let factor = format!("within {NEWTON_RESIDUAL_FACTOR:e} times the Newton tolerance");
+        assert!(section.contains(&factor), "no `{factor}` in the checks");
+    }
 }
