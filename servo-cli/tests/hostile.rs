@@ -205,6 +205,78 @@ fn no_output_overwrites_an_input_or_another_output() {
     assert!(!x.exists());
 }
 
+/// Every output path is checked before any work: `--out good.csv --plot nodir/x.svg` wrote
+/// good.csv in full, then failed with "cannot write nodir/x.svg".
+#[test]
+fn outputs_that_cannot_be_written_are_refused_before_any_work() {
+    let dir = scratch("unwritable");
+    let d = |name: &str| dir.join(name).to_str().unwrap().to_owned();
+    let (good, old) = (d("good.csv"), d("old.csv"));
+    std::fs::write(&old, "old").unwrap();
+    let file = d("file.csv");
+    std::fs::write(&file, "a file").unwrap();
+    std::fs::create_dir(d("sub")).unwrap();
+    std::os::unix::fs::symlink(d("missing/target.csv"), d("dangling.csv")).unwrap();
+    let inputs = d("in.csv");
+    std::fs::write(&inputs, "t,F\n0,0\n1,0\n").unwrap();
+    let nodir = d("nodir/x.svg");
+    let in_file = format!("{file}/x.svg");
+    let solve = |extra: &[&str]| -> Vec<String> {
+        let mut v: Vec<String> = ["solve", CAR, "--traj", TRAJ, "--dt", "0.01"]
+            .map(str::to_owned)
+            .to_vec();
+        v.extend(extra.iter().map(|s| (*s).to_owned()));
+        v
+    };
+    let owned = |args: &[&str]| -> Vec<String> { args.iter().map(|s| (*s).to_owned()).collect() };
+    for (args, expected) in [
+        (solve(&["--out", &good, "--plot", &nodir]), "does not exist"),
+        (solve(&["--out", &old, "--plot", &nodir]), "does not exist"),
+        (solve(&["--plot", &nodir]), "does not exist"),
+        (solve(&["--out", &d("sub")]), "is a directory"),
+        (
+            solve(&["--out", &good, "--plot", &in_file]),
+            "is not a directory",
+        ),
+        (
+            solve(&["--out", &good, "--plot", &d("nodir/")]),
+            "names a directory",
+        ),
+        (
+            solve(&["--out", &d("dangling.csv")]),
+            "missing does not exist",
+        ),
+        (
+            owned(&[
+                "simulate", CAR, "--inputs", &inputs, "--out", &good, "--plot", &nodir,
+            ]),
+            "does not exist",
+        ),
+        (
+            owned(&["codegen", CAR, "-o", &d("nodir/x.rs")]),
+            "does not exist",
+        ),
+    ] {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let (status, stdout, err) = servo_status(&args);
+        assert_eq!(status, Some(1), "{args:?}: {err}");
+        assert!(err.starts_with("error: `"), "{args:?}: {err}");
+        assert!(err.contains(expected), "{args:?}: {err}");
+        assert!(err.contains("nothing was done"), "{args:?}: {err}");
+        // Nothing computed, nothing written: no result on stdout, no CSV, the old file kept.
+        assert!(!err.contains("steps of"), "{args:?}: {err}");
+        assert!(stdout.is_empty(), "{args:?}: {stdout}");
+        assert!(!Path::new(&good).exists(), "{args:?}");
+        assert_eq!(std::fs::read_to_string(&old).unwrap(), "old", "{args:?}");
+    }
+    let left: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tmp"))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+}
+
 #[test]
 fn outputs_keep_links_modes_and_special_files() {
     let dir = scratch("special_outputs");
@@ -446,6 +518,95 @@ fn options_are_validated_where_they_are_parsed() {
         let (status, _, err) = servo_status(&args);
         assert_eq!(status, Some(1), "{args:?}: {err}");
         assert!(err.contains(expected), "{args:?}: {err}");
+    }
+}
+
+/// Numbers in messages are short, as written or in exponent form: `--dt 1e-300` printed a
+/// 300-digit decimal, `--t-end 1e300` a 301-digit integer; `--dt inf` was "not positive",
+/// a size beyond i64 "not an integer".
+#[test]
+fn numbers_in_messages_are_short_and_say_what_is_wrong() {
+    let dir = scratch("short_numbers");
+    let samples = dir.join("huge.csv");
+    std::fs::write(&samples, "t,z\n0,0\n1e300,1\n5e300,1\n").unwrap();
+    let at = format!("z=@{}", samples.to_str().unwrap());
+    let s = |extra: &[&'static str]| -> Vec<String> {
+        let mut v: Vec<String> = ["solve", CAR, "--traj", TRAJ].map(str::to_owned).to_vec();
+        v.extend(extra.iter().map(|x| (*x).to_owned()));
+        v
+    };
+    for (args, expected) in [
+        (
+            s(&["--dt", "1e-300"]),
+            "`--dt 1e-300` from t = 0 to 2 is 2.000e300 steps",
+        ),
+        (
+            s(&["--dt", "0.01", "--t-end", "1e300"]),
+            "`--dt 0.01` from t = 0 to 1e300 is 1.000e302 steps",
+        ),
+        (
+            s(&["--dt", "1e-5", "--t-end", "1e-300"]),
+            "`--dt 1e-5` is longer than the run from t = 0 to 1e-300",
+        ),
+        (
+            s(&["--dt", "inf"]),
+            "`--dt inf`: the step size must be finite",
+        ),
+        (
+            s(&["--dt", "nan"]),
+            "`--dt NaN`: the step size must be finite",
+        ),
+        (
+            s(&["--dt=-1e-300"]),
+            "`--dt -1e-300`: the step size must be positive",
+        ),
+        (
+            s(&["--dt", "0.01", "--newton-tol", "1e-400"]),
+            "`--newton-tol 0`: the Newton tolerance must be a positive finite number",
+        ),
+        (
+            s(&["--dt", "0.01", "--filter-tau=-1e-300"]),
+            "`--filter-tau -1e-300`: the filter's time constant must be",
+        ),
+        (
+            vec![
+                "solve".into(),
+                CAR.into(),
+                "--traj".into(),
+                at,
+                "--dt".into(),
+                "0.1".into(),
+            ],
+            "samples 1 and 2 are 1e300 apart, the mean interval 2.5e300",
+        ),
+        (
+            [
+                "analyze",
+                "models/chain.servo",
+                "--const",
+                "f=99999999999999999999",
+            ]
+            .map(str::to_owned)
+            .to_vec(),
+            "`--const f=99999999999999999999`: `99999999999999999999` is too large: sizes must lie in 0..=10000",
+        ),
+        (
+            [
+                "analyze",
+                "models/chain.servo",
+                "--const",
+                "f=-99999999999999999999",
+            ]
+            .map(str::to_owned)
+            .to_vec(),
+            "is too small: sizes must lie in 0..=10000",
+        ),
+    ] {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let (status, _, err) = servo_status(&args);
+        assert_eq!(status, Some(1), "{args:?}: {err}");
+        assert!(err.contains(expected), "{args:?}: {err}");
+        assert!(err.len() < 400, "{args:?}: {} bytes: {err}", err.len());
     }
 }
 

@@ -36,8 +36,16 @@ fn bad_input_fails_clearly_and_leaves_the_outputs_alone() {
     std::fs::write(&binary, [0xff, 0xfe, 0x00, 0x9f]).unwrap();
     let broken = dir.join("broken.servo");
     std::fs::write(&broken, "model M { coordinates { x } inputs { F }\n").unwrap();
+    // Functions with a restricted domain of parameters, defined at the defaults.
+    let domain = dir.join("domain.servo");
+    std::fs::write(
+        &domain,
+        "model D { parameters { a = 2, b = 4 } coordinates { x } inputs { F } mass_matrix { [1] } forces { -ln(a - 1)*x - sqrt(b)*der(x) } input_matrix { [1] } outputs { z = x } }\n",
+    )
+    .unwrap();
     let (o, p) = (out.to_str().unwrap(), plot.to_str().unwrap());
     let (bin, brk) = (binary.to_str().unwrap(), broken.to_str().unwrap());
+    let dom = domain.to_str().unwrap();
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (
             vec!["nofile.servo", "--traj", TRAJ],
@@ -70,6 +78,15 @@ fn bad_input_fails_clearly_and_leaves_the_outputs_alone() {
             vec![LAGGED, "--traj", TRAJ, "--param", "tau=0"],
             "`--param tau=0`: division by zero: the model's divisor `tau` is 0 at the parameter values (tau = 0)",
         ),
+        (
+            // A value that puts a function's argument outside its domain (`ln(a - 1)`).
+            vec![dom, "--traj", TRAJ, "--param", "a=1"],
+            "`--param a=1`: `ln` outside its domain: the model's argument `a - 1` is 0 at the parameter values (a = 1), and `ln` takes positive arguments only",
+        ),
+        (
+            vec![dom, "--traj", TRAJ, "--param", "a=3", "--param", "b=-4"],
+            "`--param b=-4`: `sqrt` outside its domain: the model's argument `b` is -4 at the parameter values (b = -4)",
+        ),
         (vec![CAR], "no trajectory for the output `z`"),
         (
             vec![CAR, "--traj", TRAJ, "--traj", "w=smoothstep(0,1,0,1,2)"],
@@ -91,7 +108,10 @@ fn bad_input_fails_clearly_and_leaves_the_outputs_alone() {
         ),
         (vec![CAR, "--traj", TRAJ, "--dt=0"], "must be positive"),
         (vec![CAR, "--traj", TRAJ, "--dt=-0.01"], "must be positive"),
-        (vec![CAR, "--traj", TRAJ, "--dt=nan"], "must be positive"),
+        (
+            vec![CAR, "--traj", TRAJ, "--dt=nan"],
+            "`--dt NaN`: the step size must be finite",
+        ),
         (
             vec![CAR, "--traj", TRAJ, "--t-end=-1"],
             "not after the start time",
@@ -128,7 +148,7 @@ fn bad_input_fails_clearly_and_leaves_the_outputs_alone() {
         assert!(!plot.exists(), "{full:?} created the plot");
         assert_eq!(
             entries(&dir),
-            ["binary.servo", "broken.servo", "run.csv"],
+            ["binary.servo", "broken.servo", "domain.servo", "run.csv"],
             "{full:?} left files behind"
         );
     }
@@ -156,8 +176,8 @@ fn unwritable_outputs_are_reported_by_path() {
         err.contains("cannot write") && err.contains("no/such/dir/run.csv"),
         "{err}"
     );
-    // A directory where the file should go: the temporary is written, the rename fails,
-    // and the temporary is removed again.
+    // A directory where the file should go: refused before anything is written, so no
+    // temporary is left either.
     let target = dir.join("taken");
     std::fs::create_dir_all(target.join("inside")).unwrap();
     let (ok, _, err) = servo(&[
@@ -173,7 +193,7 @@ fn unwritable_outputs_are_reported_by_path() {
     assert!(!ok);
     assert!(err.contains("cannot write"), "{err}");
     assert_eq!(entries(&dir), ["taken"], "a temporary was left behind");
-    // The CSV is complete when only the plot cannot be written.
+    // Nothing is written when only the plot cannot be: every output is checked first.
     let csv = dir.join("run.csv");
     let (ok, _, err) = servo(&[
         "solve",
@@ -192,8 +212,8 @@ fn unwritable_outputs_are_reported_by_path() {
         err.contains("cannot write") && err.contains("run.svg"),
         "{err}"
     );
-    let text = std::fs::read_to_string(&csv).unwrap();
-    assert_eq!(text.lines().count(), 1002, "header and t = 0 … 10");
+    assert!(err.contains("nothing was done"), "{err}");
+    assert!(!csv.exists(), "{err}");
     for cmd in [
         vec!["analyze", "nofile.servo"],
         vec!["codegen", "nofile.servo"],
@@ -222,6 +242,16 @@ fn simulate_rejects_bad_input_tables() {
             "in.csv:3: input `F` = NaN is not finite",
         ),
         ("t,F\n0,0\ninf,1\n", "t = inf is not finite"),
+        // The first row's states start the forward model (a NaN one wrote a NaN row, then
+        // failed at step 1).
+        (
+            "t,F,x1,der(x1)\n0,0,nan,0\n1,0,0,0\n",
+            "in.csv:2: the initial value `x1` = NaN is not finite",
+        ),
+        (
+            "t,F,der(s1)\n0,0,-inf\n1,0,0\n",
+            "in.csv:2: the initial value `der(s1)` = -inf is not finite",
+        ),
         ("t,F\n0,0\n0.1,abc\n", "abc"),
         ("", "t"),
     ];
