@@ -17,7 +17,8 @@ cd "$(dirname "$0")/.."
 cases=("$@")
 if [ ${#cases[@]} -eq 0 ]; then
     cases=(mass_on_car/original mass_on_car/original/fixed mass_on_car/original/hand
-        mass_on_car/original/hand_solver mass_on_car/original/hand_solver/servo_reference)
+        mass_on_car/original/hand_solver mass_on_car/original/hand_solver/servo_reference
+        mass_on_car/original/hand_solver/reciprocal_pivots)
 fi
 cargo build --release -q -p models --example step_timing
 bin=target/release/examples/step_timing

@@ -292,10 +292,16 @@ fn check_hand() -> Result<(f64, f64), String> {
 /// With `reference` set (`/hand_solver/servo_reference`), z_d comes from servo's prepared
 /// smoothstep instead of the monomial: the same solver with the runtime's reference, so the
 /// difference to `/fixed` is the step's own overhead.
+///
+/// With `reciprocal_pivots` (`/hand_solver/reciprocal_pivots`), the factors keep the
+/// pivots' reciprocals and the back substitution multiplies, as servo's LU does since
+/// 941d012: the same trick in the hand-written solver, to show how much of servo's lead
+/// over the textbook LU of `/hand_solver` is that trick.
 struct HandSolver {
     name: String,
     w_end: [f64; 5],
     reference: Option<PreparedSmoothstep>,
+    reciprocal_pivots: bool,
 }
 
 /// z_d = 0.5 + 2 p₄(t/10), p₄(τ) = τ⁵(126 − 420τ + 540τ² − 315τ³ + 70τ⁴), τ clamped.
@@ -341,9 +347,15 @@ fn hand_factor(a: &mut [[f64; 5]; 5], perm: &mut [usize; 5]) {
     }
 }
 
-/// x = A⁻¹ b from [`hand_factor`]'s factors.
+/// x = A⁻¹ b from [`hand_factor`]'s factors (with `RECIPROCAL`, factors whose diagonal
+/// holds the pivots' reciprocals).
 #[inline]
-fn hand_solve(lu: &[[f64; 5]; 5], perm: &[usize; 5], b: &[f64; 5], x: &mut [f64; 5]) {
+fn hand_solve<const RECIPROCAL: bool>(
+    lu: &[[f64; 5]; 5],
+    perm: &[usize; 5],
+    b: &[f64; 5],
+    x: &mut [f64; 5],
+) {
     for r in 0..5 {
         let mut v = b[perm[r]];
         for c in 0..r {
@@ -356,7 +368,11 @@ fn hand_solve(lu: &[[f64; 5]; 5], perm: &[usize; 5], b: &[f64; 5], x: &mut [f64;
         for c in r + 1..5 {
             v -= lu[r][c] * x[c];
         }
-        x[r] = v / lu[r][r];
+        x[r] = if RECIPROCAL {
+            v * lu[r][r]
+        } else {
+            v / lu[r][r]
+        };
     }
 }
 
@@ -385,6 +401,11 @@ impl Case for HandSolver {
         let mut lu = j;
         let mut perm = [0; 5];
         hand_factor(&mut lu, &mut perm);
+        if self.reciprocal_pivots {
+            for (r, row) in lu.iter_mut().enumerate() {
+                row[r] = 1.0 / row[r];
+            }
+        }
         let abs_j = j.map(|row| row.map(f64::abs));
         let weights = [1.0, 1.0, h, h, h * h];
         let tolerance = 1e-10;
@@ -405,7 +426,11 @@ impl Case for HandSolver {
             let mut previous = f64::INFINITY;
             let mut converged = false;
             for _ in 0..10 {
-                hand_solve(&lu, &perm, &g, &mut dx);
+                if self.reciprocal_pivots {
+                    hand_solve::<true>(&lu, &perm, &g, &mut dx);
+                } else {
+                    hand_solve::<false>(&lu, &perm, &g, &mut dx);
+                }
                 let mut norm = 0.0f64;
                 for i in 0..5 {
                     w[i] -= dx[i];
@@ -464,6 +489,7 @@ fn check_hand_solver() -> Result<f64, String> {
         name: "hand_solver".into(),
         w_end: [0.0; 5],
         reference: None,
+        reciprocal_pivots: false,
     };
     generated.run()?;
     hand.run()?;
@@ -936,11 +962,19 @@ fn groups() -> Vec<Group> {
                 name: format!("{name}/hand_solver"),
                 w_end: [0.0; 5],
                 reference: None,
+                reciprocal_pivots: false,
             }));
             g.extra.push(Box::new(HandSolver {
                 name: format!("{name}/hand_solver/servo_reference"),
                 w_end: [0.0; 5],
                 reference: Some(moc.prepare()),
+                reciprocal_pivots: false,
+            }));
+            g.extra.push(Box::new(HandSolver {
+                name: format!("{name}/hand_solver/reciprocal_pivots"),
+                w_end: [0.0; 5],
+                reference: None,
+                reciprocal_pivots: true,
             }));
             g.extra.push(Box::new(FixedCase::<
                 _,
@@ -1255,6 +1289,15 @@ fn main() {
     ) {
         println!(
             "mass_on_car/original fixed/hand_solver_servo_reference ratio={:.3}",
+            g.ns_per_step / h.ns_per_step
+        );
+    }
+    if let (Some(g), Some(h)) = (
+        get("mass_on_car/original/fixed"),
+        get("mass_on_car/original/hand_solver/reciprocal_pivots"),
+    ) {
+        println!(
+            "mass_on_car/original fixed/hand_solver_reciprocal_pivots ratio={:.3}",
             g.ns_per_step / h.ns_per_step
         );
     }
