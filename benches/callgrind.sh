@@ -28,7 +28,7 @@ for case in "${cases[@]}"; do
     valgrind --tool=callgrind --callgrind-out-file="$out" "$bin" --exact --reps 1 "$case" \
         > /dev/null 2>&1
     if [[ "$case" == */hand_solver* ]]; then
-        symbol='HandSolver as step_timing::Case>::run'
+        symbol='HandSolver<_> as step_timing::Case>::run'
     elif [[ "$case" == */fixed ]]; then
         symbol='step_timing::fixed_steps'
     else

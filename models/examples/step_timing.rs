@@ -293,15 +293,15 @@ fn check_hand() -> Result<(f64, f64), String> {
 /// smoothstep instead of the monomial: the same solver with the runtime's reference, so the
 /// difference to `/fixed` is the step's own overhead.
 ///
-/// With `reciprocal_pivots` (`/hand_solver/reciprocal_pivots`), the factors keep the
-/// pivots' reciprocals and the back substitution multiplies, as servo's LU does since
-/// 941d012: the same trick in the hand-written solver, to show how much of servo's lead
-/// over the textbook LU of `/hand_solver` is that trick.
-struct HandSolver {
+/// With `RECIPROCAL` (`/hand_solver/reciprocal_pivots`), the factors keep the pivots'
+/// reciprocals and the back substitution multiplies, as servo's LU does since 941d012: the
+/// same trick in the hand-written solver, to show how much of servo's gain over the
+/// textbook LU of `/hand_solver` is that trick (a separate instance, so the textbook
+/// solver's code is what it was).
+struct HandSolver<const RECIPROCAL: bool = false> {
     name: String,
     w_end: [f64; 5],
     reference: Option<PreparedSmoothstep>,
-    reciprocal_pivots: bool,
 }
 
 /// z_d = 0.5 + 2 p₄(t/10), p₄(τ) = τ⁵(126 − 420τ + 540τ² − 315τ³ + 70τ⁴), τ clamped.
@@ -376,7 +376,7 @@ fn hand_solve<const RECIPROCAL: bool>(
     }
 }
 
-impl Case for HandSolver {
+impl<const RECIPROCAL: bool> Case for HandSolver<RECIPROCAL> {
     fn name(&self) -> &str {
         &self.name
     }
@@ -401,7 +401,7 @@ impl Case for HandSolver {
         let mut lu = j;
         let mut perm = [0; 5];
         hand_factor(&mut lu, &mut perm);
-        if self.reciprocal_pivots {
+        if RECIPROCAL {
             for (r, row) in lu.iter_mut().enumerate() {
                 row[r] = 1.0 / row[r];
             }
@@ -426,11 +426,7 @@ impl Case for HandSolver {
             let mut previous = f64::INFINITY;
             let mut converged = false;
             for _ in 0..10 {
-                if self.reciprocal_pivots {
-                    hand_solve::<true>(&lu, &perm, &g, &mut dx);
-                } else {
-                    hand_solve::<false>(&lu, &perm, &g, &mut dx);
-                }
+                hand_solve::<RECIPROCAL>(&lu, &perm, &g, &mut dx);
                 let mut norm = 0.0f64;
                 for i in 0..5 {
                     w[i] -= dx[i];
@@ -485,11 +481,10 @@ impl Case for HandSolver {
 fn check_hand_solver() -> Result<f64, String> {
     let traj = Smoothstep::new(0.5, 2.5, 0.0, 10.0, 4).map_err(|e| e.to_string())?;
     let mut generated = DaeCase::new("generated", MassOnCar::default().original(), traj);
-    let mut hand = HandSolver {
+    let mut hand = HandSolver::<false> {
         name: "hand_solver".into(),
         w_end: [0.0; 5],
         reference: None,
-        reciprocal_pivots: false,
     };
     generated.run()?;
     hand.run()?;
@@ -958,23 +953,20 @@ fn groups() -> Vec<Group> {
                 HandMassOnCar::<true>::table2(),
                 moc,
             )));
-            g.extra.push(Box::new(HandSolver {
+            g.extra.push(Box::new(HandSolver::<false> {
                 name: format!("{name}/hand_solver"),
                 w_end: [0.0; 5],
                 reference: None,
-                reciprocal_pivots: false,
             }));
-            g.extra.push(Box::new(HandSolver {
+            g.extra.push(Box::new(HandSolver::<false> {
                 name: format!("{name}/hand_solver/servo_reference"),
                 w_end: [0.0; 5],
                 reference: Some(moc.prepare()),
-                reciprocal_pivots: false,
             }));
-            g.extra.push(Box::new(HandSolver {
+            g.extra.push(Box::new(HandSolver::<true> {
                 name: format!("{name}/hand_solver/reciprocal_pivots"),
                 w_end: [0.0; 5],
                 reference: None,
-                reciprocal_pivots: true,
             }));
             g.extra.push(Box::new(FixedCase::<
                 _,
