@@ -276,6 +276,11 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     // integrating) and the relative degree.
     let analysis = servo_model::analyze(&model);
     // Stable inversion where it applies; where it is not needed, the causal solve below.
+    if args.stable_inversion && args.allow_unstable_zero_dynamics {
+        eprintln!(
+            "warning: --allow-unstable-zero-dynamics has no effect with --stable-inversion: unstable zero dynamics are inverted as a bounded, non-causal input there, never integrated forward"
+        );
+    }
     let stable_zeros = if args.stable_inversion {
         crate::stable::applies(&analysis)?
     } else {

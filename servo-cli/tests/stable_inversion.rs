@@ -102,6 +102,41 @@ fn where_it_is_not_needed_the_solve_is_causal() {
     assert_eq!(data[0][0], 0.0, "the causal solve starts at t0");
 }
 
+/// `--allow-unstable-zero-dynamics` asks to integrate unstable zero dynamics forward, which
+/// `--stable-inversion` never does: given both, the solve says the first has no effect
+/// (it was accepted without a word), and solves as `--stable-inversion` alone would.
+#[test]
+fn allowing_unstable_zero_dynamics_beside_stable_inversion_is_said_to_do_nothing() {
+    let args = |allow: bool| {
+        let mut a = vec![
+            "solve",
+            "models/mass_on_car_lever.servo",
+            "--param",
+            "c=1/4",
+            "--traj",
+            "z=smoothstep(0,1,0,2,4)",
+            "--dt",
+            "0.01",
+            "--stable-inversion",
+            "--no-verify",
+        ];
+        if allow {
+            a.push("--allow-unstable-zero-dynamics");
+        }
+        servo_status(&a)
+    };
+    let (status, out, err) = args(true);
+    assert_eq!(status, Some(0), "{err}");
+    assert!(
+        err.contains("--allow-unstable-zero-dynamics has no effect with --stable-inversion"),
+        "{err}"
+    );
+    let (status, alone, err) = args(false);
+    assert_eq!(status, Some(0), "{err}");
+    assert!(!err.contains("has no effect"), "{err}");
+    assert_eq!(out, alone);
+}
+
 #[test]
 fn bad_uses_are_errors_that_write_nothing() {
     let dir = scratch("stable_bad");

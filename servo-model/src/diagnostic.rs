@@ -45,9 +45,10 @@ impl Diagnostic {
             };
             let chars: Vec<char> = text.chars().collect();
             if chars.len() <= CONTEXT {
+                let before = &chars[..(column - 1).min(chars.len())];
                 out.push_str(&format!(
                     "  | {text}\n  | {}{}\n",
-                    " ".repeat(column - 1),
+                    padding(before),
                     "^".repeat(width)
                 ));
             } else {
@@ -59,14 +60,24 @@ impl Diagnostic {
                 let before = if from > 0 { "…" } else { "" };
                 let after = if to < chars.len() { "…" } else { "" };
                 out.push_str(&format!(
-                    "  | {before}{shown}{after}\n  | {}{}\n",
-                    " ".repeat(at - from + usize::from(from > 0)),
+                    "  | {before}{shown}{after}\n  | {}{}{}\n",
+                    if from > 0 { " " } else { "" },
+                    padding(&chars[from..at]),
                     "^".repeat(width.min(to.saturating_sub(at)).max(1))
                 ));
             }
         }
         out
     }
+}
+
+/// What goes under `shown` before the caret: a tab where the line has one (so the caret
+/// lands under the token whatever the terminal's tab width), a space for anything else.
+fn padding(shown: &[char]) -> String {
+    shown
+        .iter()
+        .map(|c| if *c == '\t' { '\t' } else { ' ' })
+        .collect()
 }
 
 /// The most characters of a source line an error shows.

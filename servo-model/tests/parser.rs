@@ -245,6 +245,20 @@ fn errors_render_with_the_source_line() {
     );
 }
 
+/// A line indented by tabs: the caret line repeats the tabs before the token, so the caret
+/// stands under it whatever width the terminal gives a tab (with spaces it stood seven
+/// columns left of it at a tab width of 8).
+#[test]
+fn the_caret_stands_under_the_token_after_tabs() {
+    let src = "model M {\n\t\tcoordinates { x1 s1 }\n}";
+    let errs = parse_source(src).unwrap_err();
+    let text = errs.render("m.servo", src);
+    assert_eq!(
+        text,
+        "m.servo:2:20: error: expected `,` between items, found `s1`\n  | \t\tcoordinates { x1 s1 }\n  | \t\t                 ^^\n"
+    );
+}
+
 #[test]
 fn deep_nesting_is_an_error_not_a_stack_overflow() {
     let src = format!(
