@@ -67,6 +67,9 @@ pub(super) struct Scope {
     pub(super) poisoned_coordinates: bool,
     /// An input declaration failed: the number of inputs is not checked.
     pub(super) poisoned_inputs: bool,
+    /// A state declaration failed (`states { w, w }`): a second equation for a state is
+    /// then the one mistake again, not another.
+    pub(super) poisoned_states: bool,
     pub(super) coordinates: Vec<Symbol>,
     pub(super) velocities: Vec<Symbol>,
     pub(super) states: Vec<Symbol>,

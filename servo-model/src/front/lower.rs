@@ -1070,10 +1070,12 @@ impl<'a> Lowerer<'a> {
                 .position(|w| *w == s)
                 .expect("a state");
             if rhs[i].is_some() {
-                self.cx.error(
-                    span,
-                    format!("duplicate dynamics for `{}`", self.cx.cas.symbol_name(s)),
-                );
+                if !self.cx.scope.poisoned_states {
+                    self.cx.error(
+                        span,
+                        format!("duplicate dynamics for `{}`", self.cx.cas.symbol_name(s)),
+                    );
+                }
                 continue;
             }
             rhs[i] = Some(value);

@@ -331,6 +331,7 @@ impl Context<'_> {
         match class {
             Class::Coordinate => self.scope.poisoned_coordinates = true,
             Class::Input => self.scope.poisoned_inputs = true,
+            Class::State => self.scope.poisoned_states = true,
             _ => {}
         }
     }
