@@ -81,20 +81,23 @@ fn a_sampled_path_is_inverted_with_its_post_actuation() {
     assert!(tracking(&err) < 1e-2, "{err}");
 }
 
+/// `--stable-inversion` on the lever at c = 1/4, where its output is minimum phase.
+const MINIMUM_PHASE_LEVER: [&str; 10] = [
+    "solve",
+    "models/mass_on_car_lever.servo",
+    "--param",
+    "c=1/4",
+    "--traj",
+    "z=smoothstep(0,1,0,2,4)",
+    "--dt",
+    "0.01",
+    "--stable-inversion",
+    "--no-verify",
+];
+
 #[test]
 fn where_it_is_not_needed_the_solve_is_causal() {
-    let (status, out, err) = servo_status(&[
-        "solve",
-        "models/mass_on_car_lever.servo",
-        "--param",
-        "c=1/4",
-        "--traj",
-        "z=smoothstep(0,1,0,2,4)",
-        "--dt",
-        "0.01",
-        "--stable-inversion",
-        "--no-verify",
-    ]);
+    let (status, out, err) = servo_status(&MINIMUM_PHASE_LEVER);
     assert_eq!(status, Some(0), "{err}");
     assert!(err.contains("--stable-inversion is not needed"), "{err}");
     assert!(err.contains("minimum phase"), "{err}");
@@ -108,18 +111,7 @@ fn where_it_is_not_needed_the_solve_is_causal() {
 #[test]
 fn allowing_unstable_zero_dynamics_beside_stable_inversion_is_said_to_do_nothing() {
     let args = |allow: bool| {
-        let mut a = vec![
-            "solve",
-            "models/mass_on_car_lever.servo",
-            "--param",
-            "c=1/4",
-            "--traj",
-            "z=smoothstep(0,1,0,2,4)",
-            "--dt",
-            "0.01",
-            "--stable-inversion",
-            "--no-verify",
-        ];
+        let mut a = MINIMUM_PHASE_LEVER.to_vec();
         if allow {
             a.push("--allow-unstable-zero-dynamics");
         }

@@ -201,7 +201,7 @@ impl<D: Dae, const N: usize, const K: usize> FixedEuler<D, N, K> {
         let t = self.t + dt;
         known(t, &mut self.known);
         if self.constant {
-            self.trial = self.w;
+            self.first_iterate(false);
             // From w_n, ẇ = (w_n − w_n)/Δt is +0 for a finite w_n, which every state of a
             // model with constant Jacobians is (see `new`).
             self.trial_wdot = [0.0; N];

@@ -282,14 +282,18 @@ impl RestSystem {
         eq
     }
 
-    /// `max |equations|` at `x`; `None` where they cannot be evaluated.
-    fn residual_norm(&self, cas: &Cas, x: &[f64]) -> Option<f64> {
-        let env: HashMap<Symbol, f64> = self
-            .symbols
+    /// The unknowns at the values `x`, as the CAS evaluates them.
+    fn environment(&self, x: &[f64]) -> HashMap<Symbol, f64> {
+        self.symbols
             .iter()
             .copied()
             .zip(x.iter().copied())
-            .collect();
+            .collect()
+    }
+
+    /// `max |equations|` at `x`; `None` where they cannot be evaluated.
+    fn residual_norm(&self, cas: &Cas, x: &[f64]) -> Option<f64> {
+        let env = self.environment(x);
         self.eqs.iter().try_fold(0.0f64, |m, e| {
             let v = cas.eval(*e, &env).ok().filter(|v| v.is_finite())?;
             Some(m.max(v.abs()))
@@ -300,13 +304,7 @@ impl RestSystem {
     fn solve(&self, cas: &Cas, mut x: Vec<f64>) -> Result<Equilibrium, String> {
         let size = self.symbols.len();
         let eval = |e: ExprId, x: &[f64]| -> Result<f64, String> {
-            let env: HashMap<Symbol, f64> = self
-                .symbols
-                .iter()
-                .copied()
-                .zip(x.iter().copied())
-                .collect();
-            cas.eval(e, &env).map_err(|e| e.to_string())
+            cas.eval(e, &self.environment(x)).map_err(|e| e.to_string())
         };
         for _ in 0..50 {
             let f: Vec<f64> = self
